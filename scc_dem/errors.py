@@ -1,4 +1,12 @@
-"""Errors a user can cause. The CLI catches these: message, exit code 2, no traceback."""
+"""Errors a user can cause. The CLI catches these: message, exit code, no traceback.
+
+Exit codes: 2 = bad input (``SccDemError``, ``CaseError``, a refused time step);
+3 = a run stopped by a numerical-stability guard (``StabilityError``: NaN/Inf, runaway core
+overlap or kinetic energy), so scripts can tell "fix the case" from "the numerics broke".
+"""
+
+EXIT_BAD_INPUT = 2
+EXIT_UNSTABLE = 3
 
 
 class SccDemError(Exception):
@@ -8,7 +16,7 @@ class SccDemError(Exception):
     several problems were collected at once (one per line).
     """
 
-    exit_code = 2
+    exit_code = EXIT_BAD_INPUT
 
 
 class CaseError(SccDemError):
@@ -23,3 +31,10 @@ class CaseError(SccDemError):
 
 class SimulationError(SccDemError):
     """A run had to stop: instability (NaN, runaway overlap or energy) or a refused time step."""
+
+
+class StabilityError(SimulationError):
+    """A run stopped by a stability guard (NaN/Inf, core overlap beyond the bound, kinetic
+    energy beyond what the system can release): exit code 3, distinct from bad input."""
+
+    exit_code = EXIT_UNSTABLE

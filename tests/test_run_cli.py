@@ -52,7 +52,7 @@ def test_time_step_above_the_limit_is_refused(tmp_path):
 def test_forced_unstable_step_stops_with_a_message_and_a_readable_file(tmp_path):
     res = _run(tmp_path, "--set", "simulation.time_step_s=2e-4",
                "--set", "simulation.force_time_step=true", "--set", "test.steps=2000")
-    assert res.exit_code == 2
+    assert res.exit_code == 3              # a stability stop, distinct from bad input (2)
     assert "unstable" in res.stderr and "Traceback" not in res.output
     with h5py.File(tmp_path / "bench_settle.h5") as f:
         assert not f.attrs["complete"]

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from ..contact.params import LAW_HOOKE, ContactParams, rupture_distance
-from ..errors import SimulationError
+from ..errors import StabilityError
 from ..walls import WallSet, wall_distance
 from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, compute_forces
 from .integrate import advance, all_finite
@@ -320,13 +320,13 @@ class Simulation:
         else:
             msg = f"engine status {code} {where}"
         self._status[:] = 0
-        raise SimulationError(msg)
+        raise StabilityError(msg)
 
     def _check_energy(self):
         ke = self.state.kinetic_energy()
         if ke > ENERGY_GUARD_FACTOR * self._energy_scale and ke > 0.0:
             i = int(np.argmax(np.einsum("ij,ij->i", self.state.velocity, self.state.velocity)))
-            raise SimulationError(
+            raise StabilityError(
                 f"unstable: kinetic energy {ke:.3e} J exceeds {ENERGY_GUARD_FACTOR:g}x what the "
                 f"system can release ({self._energy_scale:.3e} J) at step {self.step} "
                 f"(t = {self.time:.6g} s); fastest element {i}")
