@@ -8,4 +8,4 @@ __version__ = "0.1.0"
 
 from ._numba_cache import configure as _configure_numba_cache
 
-_configure_numba_cache()   # before any kernel module is imported
+_configure_numba_cache()   # before any kernel module is imported; imports no Numba

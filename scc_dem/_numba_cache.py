@@ -1,15 +1,24 @@
-"""Point Numba's on-disk cache at a folder keyed by the kernels' source.
+"""Where Numba keeps the compiled kernels: a user cache folder keyed by the kernels' source.
 
-Numba invalidates a cached kernel only when *its own* file changes: a kernel in
-``integrate.py`` that inlines ``forces.compute_forces`` keeps the old compiled force loop
-after ``forces.py`` is edited. Keying the cache folder by a hash of every kernel source file
-makes any edit start from a fresh cache (and old folders can be deleted freely).
-Respects a user's NUMBA_CACHE_DIR by adding the hash below it.
+- The folder is ``$NUMBA_CACHE_DIR`` when the user set it, else ``$XDG_CACHE_HOME/sccdem``,
+  else ``~/.cache/sccdem`` — never inside the installed package, which may be read-only
+  (a system or container install) and would then recompile on every run.
+- Below it, one subfolder per hash of every kernel source file. Numba invalidates a cached
+  kernel only when *its own* file changes: a kernel in ``integrate.py`` that inlines
+  ``forces.compute_forces`` would keep the old compiled force loop after ``forces.py`` is
+  edited. Keying the folder by all kernel sources makes any edit start from a fresh cache
+  (and old folders can be deleted freely).
+
+``configure()`` runs when ``scc_dem`` is imported and does not import Numba (``sccdem
+--version``, ``check`` and ``mix`` stay fast): it sets ``NUMBA_CACHE_DIR`` for the Numba
+import to come — child processes inherit it, and it is recognised there as already keyed —
+or, when Numba is already imported, its ``config.CACHE_DIR``.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
@@ -27,7 +36,32 @@ def kernel_source_hash() -> str:
     return h.hexdigest()[:12]
 
 
+def user_cache_base() -> Path:
+    """The folder the keyed cache folders go under (see the module docstring)."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given:
+        return Path(given)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "sccdem"
+
+
+def cache_dir() -> Path:
+    """The cache folder of the kernels as they are now."""
+    key = kernel_source_hash()
+    base = user_cache_base()
+    return base if base.name == key else base / key   # inherited from a parent process
+
+
+def cache_is_cold() -> bool:
+    """True when no kernel has been compiled into the cache folder yet (the first run)."""
+    d = cache_dir()
+    return not (d.is_dir() and any(d.rglob("*.nbi")))
+
+
 def configure() -> None:
-    import numba
-    base = os.environ.get("NUMBA_CACHE_DIR") or str(_PKG / "__pycache__" / "numba")
-    numba.config.CACHE_DIR = os.path.join(base, kernel_source_hash())
+    d = str(cache_dir())
+    if "numba" in sys.modules:
+        import numba
+        numba.config.CACHE_DIR = d
+    else:
+        os.environ["NUMBA_CACHE_DIR"] = d

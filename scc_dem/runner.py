@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 
+from . import _numba_cache
 from .case import Case
 from .output.hdf5 import to_jsonable
 from .progress import RunProgress
@@ -22,6 +23,9 @@ def run_case(case: Case, quiet: bool = False, plots: bool | None = None) -> dict
     scene = scene_module(case.test.kind)
     end = max(scene.end_time(case), 1e-9)
     with RunProgress(end, f"{case.test.kind} {case.output.name}", quiet=quiet) as bar:
+        if _numba_cache.cache_is_cold():
+            bar.log(f"compiling the simulation kernels once (about 1–3 min; later runs reuse "
+                    f"them from {_numba_cache.cache_dir()})")
         def progress(sim):
             bar.update(sim.time, sim.step)
         result = scene.run(case, log=bar.log, progress=progress)
