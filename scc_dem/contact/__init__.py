@@ -1,7 +1,7 @@
 """Contact laws: scalar force functions (formula in each docstring) chosen by name per run."""
-from .params import LAWS, LAW_HOOKE, LAW_TWO_PHASE, ContactParams, damping_ratio, hooke_params, rupture_distance, two_phase_params
+from .params import LAWS, LAW_BINGHAM, LAW_HOOKE, LAW_TWO_PHASE, ContactParams, damping_ratio, hooke_params, rupture_distance, two_phase_params
 
-__all__ = ["LAWS", "LAW_HOOKE", "LAW_TWO_PHASE", "ContactParams", "damping_ratio",
+__all__ = ["LAWS", "LAW_BINGHAM", "LAW_HOOKE", "LAW_TWO_PHASE", "ContactParams", "damping_ratio",
            "hooke_params", "two_phase_params", "rupture_distance", "law_id"]
 
 

@@ -12,7 +12,8 @@ from typing import NamedTuple
 
 LAW_HOOKE = 0
 LAW_TWO_PHASE = 1
-LAWS = {"hooke": LAW_HOOKE, "two_phase": LAW_TWO_PHASE}
+LAW_BINGHAM = 2        # the four-zone normal law with a yield-stress (Bingham) paste in shear
+LAWS = {"hooke": LAW_HOOKE, "two_phase": LAW_TWO_PHASE, "two_phase_bingham": LAW_BINGHAM}
 
 
 class ContactParams(NamedTuple):
@@ -36,6 +37,10 @@ class ContactParams(NamedTuple):
     mu_paste: float          # Coulomb coefficient when only the paste layers touch (B, C)
     mu_wall: float           # Coulomb coefficient against walls
     mu_roll: float           # rolling-resistance coefficient (0 = off)
+    # --- two-phase Bingham law (contact.bingham): the paste yields in shear at its stress ---
+    alpha_yield: float = 0.0     # F_y = alpha_yield·Cs·A, the paste contact's shear yield force
+    shear_viscosity: float = 0.0  # Pa·s, η of the paste film in shear: F_v = η·A/h·v_t
+    thickness_2d: float = 0.0    # m, disc thickness t in 2D (A scaled by t/(R_i+R_j)); 0 in 3D
 
 
 def damping_ratio(restitution: float) -> float:
@@ -71,8 +76,11 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
                      contact_angle_deg: float = 0.0, restitution: float = 0.3,
                      viscosity: float = 0.0, ramp: float = 0.0, kt_ratio: float = 2.0 / 7.0,
                      mu_core: float = 0.7, mu_paste: float = 0.5, mu_wall: float | None = None,
-                     mu_roll: float = 0.1, tangential_damping: bool = True) -> ContactParams:
-    """Parameters of the paper's two-phase law (PHYSICS §3–4)."""
+                     mu_roll: float = 0.1, tangential_damping: bool = True,
+                     alpha_yield: float = 0.0, shear_viscosity: float = 0.0,
+                     thickness_2d: float = 0.0) -> ContactParams:
+    """Parameters of the paper's two-phase law (PHYSICS §3–4) and of its Bingham variant
+    (the last three arguments; unused by the paper's law)."""
     beta = damping_ratio(restitution)
     return ContactParams(
         hooke_kn=k_a, hooke_beta=beta,
@@ -81,5 +89,6 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
         beta_paste=beta, viscosity=viscosity, ramp=ramp,
         kt_ratio=kt_ratio, tangential_damping=1.0 if tangential_damping else 0.0,
         mu_core=mu_core, mu_paste=mu_paste, mu_wall=mu_paste if mu_wall is None else mu_wall,
-        mu_roll=mu_roll,
+        mu_roll=mu_roll, alpha_yield=alpha_yield, shear_viscosity=shear_viscosity,
+        thickness_2d=thickness_2d,
     )

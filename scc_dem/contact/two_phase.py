@@ -32,13 +32,20 @@ BRIDGE_INTACT = 2
 
 @njit(cache=True, inline="always")
 def two_phase_elastic(p, s_n, h, r_star, bridge):
-    """Elastic part of the normal force.
+    """Elastic part of the normal force, with the paste contact area πR*² (PHYSICS §3).
 
     Returns (force N, positive repulsive; local stiffness N/m; zone; new bridge state).
     The local stiffness is k_A in zone A and (F_B0 + F_B1)/h in zones B and C (the slope that
     sets the time step and the damping); 0 in zone D.
     """
-    area = math.pi * r_star * r_star
+    return two_phase_elastic_area(p, s_n, h, r_star, math.pi * r_star * r_star, bridge)
+
+
+@njit(cache=True, inline="always")
+def two_phase_elastic_area(p, s_n, h, r_star, area, bridge):
+    """``two_phase_elastic`` with the paste contact area given (m²): F_B0 = α0·Cs·area,
+    F_B1 = α1·Cs·area (the 2D discs of the yield-stress law use a thickness-consistent area,
+    contact.bingham.paste_area); R* still sets the bridge volume and rupture distance."""
     fb0 = p.alpha0 * p.cs * area
     fb1 = p.alpha1 * p.cs * area
     k_b = (fb0 + fb1) / h if h > 0.0 else 0.0

@@ -16,8 +16,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..contact.bingham import bingham_interaction, bingham_rolling, bingham_tangential, paste_area
 from ..contact.dispatch import normal_interaction
-from ..contact.params import LAW_HOOKE, LAW_TWO_PHASE
+from ..contact.params import LAW_BINGHAM, LAW_HOOKE, LAW_TWO_PHASE
 from ..walls import wall_distance
 
 # Float division by zero must not raise inside the hot loop (Numba's default Python error
@@ -152,8 +153,14 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 vjx, vjy, vjz = vel[j, 0], 0.0, vel[j, 1]
             vx, vy, vz = vix - vjx, viy - vjy, viz - vjz
             vn = vx * nx + vy * ny + vz * nz
-            fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, h, r_star, m_eff, -vn,
-                                                                 hist_b[k], False)
+            if law == LAW_BINGHAM:
+                fn, kk, cap, ct, active, new_b = bingham_interaction(
+                    p, s_n, h, r_star, paste_area(p, r_star, ri + rj), m_eff, -vn, hist_b[k], False)
+                mu, mu_r = 0.0, p.mu_roll
+            else:
+                fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, h, r_star, m_eff,
+                                                                     -vn, hist_b[k], False)
+                cap, ct = 0.0, 0.0
             if not active:
                 hist_b[k] = 0
                 for a in range(dim):
@@ -181,8 +188,12 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 tx, ty, tz = hist_t[k, 0], hist_t[k, 1], hist_t[k, 2]
             else:
                 tx, ty, tz = hist_t[k, 0], 0.0, hist_t[k, 1]
-            fsx, fsy, fsz, tx, ty, tz = _tangential(p, law, dt, kk, mu, fn, m_eff, nx, ny, nz,
-                                                    vtx, vty, vtz, tx, ty, tz)
+            if law == LAW_BINGHAM:
+                fsx, fsy, fsz, tx, ty, tz = bingham_tangential(dt, p.kt_ratio * kk, cap, ct,
+                                                               nx, ny, nz, vtx, vty, vtz, tx, ty, tz)
+            else:
+                fsx, fsy, fsz, tx, ty, tz = _tangential(p, law, dt, kk, mu, fn, m_eff, nx, ny, nz,
+                                                        vtx, vty, vtz, tx, ty, tz)
             if dim == 3:
                 hist_t[k, 0] = tx
                 hist_t[k, 1] = ty
@@ -224,8 +235,13 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                     rx, ry, rz = hist_r[k, 0], hist_r[k, 1], hist_r[k, 2]
                 else:
                     rx, ry, rz = 0.0, hist_r[k, 0], 0.0
-                mx, my, mz, rx, ry, rz = _rolling(dt, kk, mu_r, r_star, fn, nx, ny, nz,
-                                                  wix - wjx, wiy - wjy, wiz - wjz, rx, ry, rz)
+                if law == LAW_BINGHAM:
+                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, r_star, cap, nx, ny, nz,
+                                                             wix - wjx, wiy - wjy, wiz - wjz,
+                                                             rx, ry, rz)
+                else:
+                    mx, my, mz, rx, ry, rz = _rolling(dt, kk, mu_r, r_star, fn, nx, ny, nz,
+                                                      wix - wjx, wiy - wjy, wiz - wjz, rx, ry, rz)
                 if dim == 3:
                     hist_r[k, 0] = rx
                     hist_r[k, 1] = ry
@@ -294,8 +310,14 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 vix, viy, viz = vel[i, 0], 0.0, vel[i, 1]
             vx, vy, vz = vix - w_vel[w, 0], viy - w_vel[w, 1], viz - w_vel[w, 2]
             vn = vx * nx + vy * ny + vz * nz
-            fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, di, ri, m_eff, -vn,
-                                                                 hw_b[i, w], True)
+            if law == LAW_BINGHAM:
+                fn, kk, cap, ct, active, new_b = bingham_interaction(
+                    p, s_n, di, ri, paste_area(p, ri, 2.0 * ri), m_eff, -vn, hw_b[i, w], True)
+                mu, mu_r = 0.0, p.mu_roll
+            else:
+                fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, di, ri, m_eff, -vn,
+                                                                     hw_b[i, w], True)
+                cap, ct = 0.0, 0.0
             if not active:
                 hw_b[i, w] = 0
                 for a in range(dim):
@@ -317,8 +339,12 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 tx, ty, tz = hw_t[i, w, 0], hw_t[i, w, 1], hw_t[i, w, 2]
             else:
                 tx, ty, tz = hw_t[i, w, 0], 0.0, hw_t[i, w, 1]
-            fsx, fsy, fsz, tx, ty, tz = _tangential(p, law, dt, kk, mu, fn, m_eff, nx, ny, nz,
-                                                    vtx, vty, vtz, tx, ty, tz)
+            if law == LAW_BINGHAM:
+                fsx, fsy, fsz, tx, ty, tz = bingham_tangential(dt, p.kt_ratio * kk, cap, ct,
+                                                               nx, ny, nz, vtx, vty, vtz, tx, ty, tz)
+            else:
+                fsx, fsy, fsz, tx, ty, tz = _tangential(p, law, dt, kk, mu, fn, m_eff, nx, ny, nz,
+                                                        vtx, vty, vtz, tx, ty, tz)
             if dim == 3:
                 hw_t[i, w, 0], hw_t[i, w, 1], hw_t[i, w, 2] = tx, ty, tz
             else:
@@ -342,8 +368,12 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                     rx, ry, rz = hw_r[i, w, 0], hw_r[i, w, 1], hw_r[i, w, 2]
                 else:
                     rx, ry, rz = 0.0, hw_r[i, w, 0], 0.0
-                mx, my, mz, rx, ry, rz = _rolling(dt, kk, mu_r, ri, fn, nx, ny, nz,
-                                                  wix, wiy, wiz, rx, ry, rz)
+                if law == LAW_BINGHAM:
+                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, ri, cap, nx, ny, nz,
+                                                             wix, wiy, wiz, rx, ry, rz)
+                else:
+                    mx, my, mz, rx, ry, rz = _rolling(dt, kk, mu_r, ri, fn, nx, ny, nz,
+                                                      wix, wiy, wiz, rx, ry, rz)
                 if dim == 3:
                     hw_r[i, w, 0], hw_r[i, w, 1], hw_r[i, w, 2] = rx, ry, rz
                 else:
@@ -432,6 +462,14 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         status, fbuf, tbuf)
         if ok:
             _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                   w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                   max_overlap_fraction, status)
+    elif law == LAW_BINGHAM:
+        ok = _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
+                        force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
+                        max_overlap_fraction, status, fbuf, tbuf)
+        if ok:
+            _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
                    max_overlap_fraction, status)
     else:
