@@ -26,13 +26,19 @@ _KERNEL_SOURCES = ("engine", "contact", "walls.py")
 
 
 def kernel_source_hash() -> str:
+    """Hash of the kernel sources: ``contact/`` and ``walls.py`` whole, and the modules of
+    ``engine/`` that hold kernels (``@njit``); not ``engine/simulation.py`` and the other
+    Python-only orchestration, whose edits need no recompilation."""
     h = hashlib.sha1()
     for name in _KERNEL_SOURCES:
         p = _PKG / name
         files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
         for f in files:
+            text = f.read_bytes()
+            if name == "engine" and b"@njit" not in text:
+                continue
             h.update(f.name.encode())
-            h.update(f.read_bytes())
+            h.update(text)
     return h.hexdigest()[:12]
 
 
