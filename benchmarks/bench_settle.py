@@ -33,7 +33,8 @@ PEER_EXE = {"lammps": "lmp", "liggghts": "liggghts", "yade": "yade"}
 def run_sccdem(steps: int, out_dir: Path) -> dict:
     sys.path.insert(0, str(ROOT))
     from scc_dem.case import load_case
-    from scc_dem.scenes import settle
+    from scc_dem.scenes import scene
+    settle = scene("settle")
     base = [f"output.directory={out_dir}"]
     # warm-up: compiles (or loads the cache) so that the timed run measures stepping only
     warm = load_case(ROOT / "cases" / "bench_settle.toml", base + ["test.steps=20", "output.name=warmup"])

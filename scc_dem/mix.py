@@ -19,14 +19,36 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol, Sequence
 
 import numpy as np
 
 from .errors import CaseError
 
-if TYPE_CHECKING:  # the specs live in case.py, which imports this module
-    from .case import MixSpec, PasteSpec
+
+class MixInput(Protocol):
+    """What ``characterize`` reads of a mix (``case.MixSpec`` is one; so is any object with
+    these attributes, in the case file's units)."""
+
+    aggregate_min_diameter_mm: float
+    aggregate_max_diameter_mm: float
+    grading: str
+    class_diameters_mm: Sequence[float] | None
+    class_volume_fractions: Sequence[float] | None
+    specific_density_g_cm3: float
+    bulk_density_g_cm3: float
+    aggregate_volume_fraction: float
+    paste_volume_fraction: float
+    air_volume_fraction: float
+    grading_bins: int
+
+
+class PasteInput(Protocol):
+    """What ``characterize`` reads of a paste (``case.PasteSpec``): its density, or a recipe
+    of components with ``volume_fraction`` and ``density_g_cm3``."""
+
+    density_g_cm3: float | None
+    recipe: Sequence
 
 GRADINGS = ("volume-uniform", "number-uniform", "classes")
 GRADING_MEANING = {
@@ -217,11 +239,12 @@ def _read_only(a) -> np.ndarray:
     return a
 
 
-def characterize(mix: MixSpec, paste: PasteSpec) -> MixResult:
+def characterize(mix: MixInput, paste: PasteInput) -> MixResult:
     """The excess-paste characterization of ``mix`` with ``paste`` (PHYSICS §1).
 
     Raises CaseError when there is no excess paste (V_pex ≤ 0: the mixture cannot flow).
-    Inputs are assumed validated (case.py does that, with file and key in each message).
+    Inputs are assumed validated (the case package does that, with file and key in each
+    message).
     """
     v_s = mix.aggregate_volume_fraction
     v_pt = mix.paste_volume_fraction

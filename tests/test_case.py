@@ -49,6 +49,15 @@ def test_spec_fields_are_the_schema_keys():
         assert fields == list(C.KEYS[section]), section
 
 
+def test_each_scene_spec_has_kind_then_its_keys():
+    from scc_dem.scenes import SCENES, scene
+    for kind in SCENES:
+        sc = scene(kind)
+        fields = [f.name for f in dataclasses.fields(sc.spec)]
+        assert fields == ["kind"] + [k.name for k in sc.keys], kind
+        assert all(k.section == "test" and k.kinds == (kind,) for k in sc.keys), kind
+
+
 UNIT_SUFFIX = {"mm": "_mm", "g/cm³": "_g_cm3", "kg/m³": "_kg_m3", "Pa": "_pa", "Pa·s": "_pa_s",
                "s": "_s", "mm/s": "_mm_s", "deg": "_deg", "N/m": "_n_m", "m/s²": "_m_s2"}
 

@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from scc_dem.case import load_case
 from scc_dem.cli import app
 from scc_dem.plots import plot_run
-from scc_dem.scenes import slump
+from scc_dem.scenes.slump import scene as slump
 from scc_dem.scenes.common import element_count
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from scc_dem.case import case_from_dict, load_case
-from scc_dem.scenes import vfunnel
+from scc_dem.scenes.vfunnel import scene as vfunnel
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "cases" / "vfunnel_small.toml"

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..case import Case
-from ..walls import Plane, WallSet
-from .common import Elements, Recorder, base_results, make_simulation
+from ...case import Case
+from ...walls import Plane, WallSet
+from ..common import Elements, Recorder, base_results, make_simulation
 
 KIND = "settle"
 

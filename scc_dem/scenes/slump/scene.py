@@ -35,10 +35,10 @@ import math
 
 import numpy as np
 
-from .. import measure
-from ..case import Case
-from ..walls import ConeFrustum, Plane, Segment, WallSet
-from .common import (Recorder, base_results, element_count, lattice_fill, lattice_sites,
+from ... import measure
+from ...case import Case
+from ...walls import ConeFrustum, Plane, Segment, WallSet
+from ..common import (Recorder, base_results, element_count, lattice_fill, lattice_sites,
                      make_simulation, sample_elements)
 
 KIND = "slump"

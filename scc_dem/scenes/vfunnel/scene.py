@@ -35,11 +35,11 @@ import math
 
 import numpy as np
 
-from .. import measure
-from ..case import Case
-from ..errors import SccDemError
-from ..walls import Plane, Segment, WallSet
-from .common import (Recorder, base_results, element_count, lattice_fill, lattice_sites,
+from ... import measure
+from ...case import Case
+from ...errors import SccDemError
+from ...walls import Plane, Segment, WallSet
+from ..common import (Recorder, base_results, element_count, lattice_fill, lattice_sites,
                      make_simulation, sample_elements, scale)
 
 KIND = "vfunnel"

@@ -1,0 +1,8 @@
+"""The slump-flow test (EN 12350-8): keys (``keys.py``), the cone (``geometry.py``), the
+lift and the flow-ceased watch (``schedule.py``), the run and its measurements
+(``scene.py``)."""
+from ..base import Scene
+from .keys import KEYS, SlumpTest, check
+
+SCENE = Scene(kind="slump", keys=KEYS, spec=SlumpTest, check=check,
+              entry="scc_dem.scenes.slump.scene")

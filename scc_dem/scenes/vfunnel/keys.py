@@ -1,0 +1,81 @@
+"""The V-funnel test's [test] keys (EN 12350-9): the funnel, the fill, the gate, the
+end of the discharge; the spec they become, the check across them, the fill height's default."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Checker, Key, Spec, key_table, kind_keys
+
+KIND = "vfunnel"
+
+KEYS = kind_keys(
+    KIND,
+    Key("test", "top_width_mm", "float", 515.0, "mm",
+        "V-funnel width at the top (EN 12350-9: 515 × 75 mm)", POSITIVE),
+    Key("test", "outlet_width_mm", "float", 65.0, "mm",
+        "width of the outlet (EN 12350-9: 65 × 75 mm), less than the top width", POSITIVE),
+    Key("test", "taper_height_mm", "float", 450.0, "mm",
+        "height of the tapering part (EN 12350-9: 450 mm)", POSITIVE),
+    Key("test", "outlet_height_mm", "float", 150.0, "mm",
+        "height of the straight outlet below the taper, down to the gate (EN 12350-9: 150 mm)",
+        POSITIVE),
+    Key("test", "depth_mm", "float", 75.0, "mm", "funnel depth (out of the plane in 2D)",
+        POSITIVE),
+    Key("test", "fill_height_mm", "float", None, "mm",
+        "fill height above the gate", POSITIVE,
+        default_text="whole funnel (outlet + taper height)"),
+    Key("test", "rest_time_s", "float", 1.0, "s",
+        "rest after filling before the gate opens (settling under gravity)", NON_NEGATIVE),
+    Key("test", "gate_opens", "bool", True, "",
+        "false keeps the gate shut (a control run: nothing may leave)"),
+    Key("test", "empty_mass_fraction", "float", 0.005, "",
+        "the funnel counts as empty when less than this fraction of the mass is left above "
+        "the gate (a few stray elements on the walls do not hold up the flow time)",
+        OPEN_FRACTION),
+    Key("test", "blocked_after_s", "float", 1.0, "s",
+        "the discharge counts as stopped (blocked) when no mass leaves for this long",
+        POSITIVE),
+    Key("test", "max_time_s", "float", 30.0, "s",
+        "stop the V-funnel run here; VF2 ends at 25 s, so 30 s still classifies", POSITIVE),
+)
+
+
+@dataclass(frozen=True)
+class VFunnelTest(Spec):
+    """[test] of kind "vfunnel"; ``fill_height_mm`` resolved (the whole funnel when not given)."""
+
+    kind: str
+    top_width_mm: float
+    outlet_width_mm: float
+    taper_height_mm: float
+    outlet_height_mm: float
+    depth_mm: float
+    fill_height_mm: float
+    rest_time_s: float
+    gate_opens: bool
+    empty_mass_fraction: float
+    blocked_after_s: float
+    max_time_s: float
+
+
+VFunnelTest.KEYS = key_table(KEYS)
+
+
+def check(t: dict, c: Checker) -> None:
+    """The outlet is narrower than the top; the fill is not above the funnel."""
+    if c.ok("test.outlet_width_mm", "test.top_width_mm") \
+            and t["outlet_width_mm"] >= t["top_width_mm"]:
+        c.problem("test.outlet_width_mm", "not narrower than the top (expected "
+                                          "less than top_width_mm)")
+    full = None
+    if c.ok("test.fill_height_mm", "test.taper_height_mm", "test.outlet_height_mm"):
+        full = t["taper_height_mm"] + t["outlet_height_mm"]
+    if full is not None and t["fill_height_mm"] is not None and t["fill_height_mm"] > full:
+        c.problem("test.fill_height_mm", f"{t['fill_height_mm']:g} is above the "
+                                         f"funnel (expected ≤ {full:g} mm)")
+
+
+def resolve(t: dict, context: dict) -> None:
+    """No fill height: the whole funnel."""
+    if t["fill_height_mm"] is None:
+        t["fill_height_mm"] = t["taper_height_mm"] + t["outlet_height_mm"]
