@@ -266,15 +266,19 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
            w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-           max_overlap_fraction, status):
+           max_overlap_fraction, status, w_force):
     """Every active wall against its candidate elements (``w_idx[w_start[w]:w_start[w+1]]``,
     those within reach at the last build: ``neighbors.build_wall_candidates``): the wall is a
     grain of infinite radius and mass (R* = R_i, h = δ_i, m* = m_i); its velocity enters the
-    relative velocity."""
+    relative velocity. ``w_force`` (W, 3) N receives the force each wall exerts on the
+    elements (x, y, z; the reaction on the wall is its negative)."""
     n, dim = pos.shape
     rdim = omega.shape[1]
     nw = w_type.shape[0]
     for w in range(nw):
+        w_force[w, 0] = 0.0
+        w_force[w, 1] = 0.0
+        w_force[w, 2] = 0.0
         if w_active[w] == 0:
             continue
         wt = w_type[w]
@@ -356,6 +360,9 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             else:
                 force[i, 0] += fn * nx + fsx
                 force[i, 1] += fn * nz + fsz
+            w_force[w, 0] += fn * nx + fsx
+            w_force[w, 1] += fn * ny + fsy
+            w_force[w, 2] += fn * nz + fsz
             cx, cy, cz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
             if dim == 3:
                 torque[i, 0] += -li * cx
@@ -444,7 +451,7 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
 def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, fbuf, tbuf):
+                   max_overlap_fraction, status, fbuf, tbuf, w_force):
     """Zero forces, add gravity (g = (gx, gy, gz) m/s²), every listed pair and every active wall.
 
     Walls: w_offset (W, 3) m and w_vel (W, 3) m/s (their current displacement and velocity;
@@ -453,7 +460,9 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
     Writes force (N, D) N and torque (N, R) N·m; updates pair and wall histories in place.
     status (4,) int64: on trouble [code, element, other element or -1 (wall: −2 − w), 0].
     fbuf (C, N, D), tbuf (C, N, R): per-chunk buffers of the parallel pair pass; C = 1 (shape
-    (1, 0, D) will do) runs serially."""
+    (1, 0, D) will do) runs serially. w_force (W, 3) N: the force each wall exerts on the
+    elements at this step (set by the wall pass; left as it was if the pair pass tripped a
+    guard)."""
     # The law is a compile-time constant inside each call below, so the compiler prunes the
     # other laws' branches from the pair and wall loops (zero-cost dispatch).
     if law == LAW_HOOKE:
@@ -463,7 +472,7 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
         if ok:
             _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status)
+                   max_overlap_fraction, status, w_force)
     elif law == LAW_BINGHAM:
         ok = _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
@@ -471,7 +480,7 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
         if ok:
             _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status)
+                   max_overlap_fraction, status, w_force)
     else:
         ok = _pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
@@ -479,4 +488,4 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
         if ok:
             _walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status)
+                   max_overlap_fraction, status, w_force)

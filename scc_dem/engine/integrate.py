@@ -84,13 +84,15 @@ def advance(n_steps, law, p, dt, gx, gy, gz,
             pos, vel, omega, radius, layer, mass, inertia, force, torque,
             nb_start, nb_j, hist_t, hist_r, hist_b, pos_at_build, half_skin, reach, cell_size,
             w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, w_offset_at_build,
-            hw_t, hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf):
+            hw_t, hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, w_impulse):
     """Advance ``n_steps`` velocity-Verlet steps (see the module docstring for the order).
 
     Returns (steps done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx):
     the neighbour and wall-candidate lists and the history arrays are new objects after a
     rebuild. On trouble it stops after the force
-    pass of the offending step with ``status`` set (see ``forces``)."""
+    pass of the offending step with ``status`` set (see ``forces``). ``w_force`` (W, 3) N
+    holds the walls' forces on the elements at the last step; ``w_impulse`` (W, 3) N·s
+    accumulates them × dt, so a monitor reads a wall's mean force over any interval."""
     rebuilds = 0
     half = 0.5 * dt
     for s in range(n_steps):
@@ -116,7 +118,10 @@ def advance(n_steps, law, p, dt, gx, gy, gz,
         compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                        nb_start, nb_j, hist_t, hist_r, hist_b,
                        w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                       max_overlap_fraction, status, fbuf, tbuf)
+                       max_overlap_fraction, status, fbuf, tbuf, w_force)
+        for w in range(w_type.shape[0]):
+            for c in range(3):
+                w_impulse[w, c] += dt * w_force[w, c]
         if status[0] != STATUS_OK:
             return s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
     # closing half kick of the last step: velocities are in step with positions again

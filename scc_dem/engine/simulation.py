@@ -137,6 +137,9 @@ class Simulation:
         self._hw_r = np.zeros((n, w, rdim))
         self._hw_b = np.zeros((n, w), np.int8)
         self._nwalls = len(self.walls)
+        # force of each wall on the elements at the last step, and its time integral (N, N·s)
+        self.wall_force = np.zeros((len(self.walls), 3))
+        self.wall_impulse = np.zeros((len(self.walls), 3))
 
     def _build_list(self):
         s = self.state
@@ -199,7 +202,7 @@ class Simulation:
                        self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
                        wt, wg, wo, wv, wa, self._w_start, self._w_idx,
                        self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                       *self._buffers())
+                       *self._buffers(), self.wall_force)
         self._check_status()
 
     def _releasable_energy(self) -> float:
@@ -355,7 +358,7 @@ class Simulation:
                 self._hist_b, self._pos_at_build, 0.5 * self.skin, self.reach, self.cell_size,
                 wt, wg, wo, wv, wa, self._w_start, self._w_idx, self._w_offset_at_build,
                 self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                *self._buffers())
+                *self._buffers(), self.wall_force, self.wall_impulse)
             self.step += int(done)
             self.time = self.step * self.dt
             self.rebuilds += int(rb)
