@@ -7,6 +7,7 @@ import difflib
 import math
 
 from .. import mix as mixcalc
+from .. import scenes
 from ..errors import CaseError
 from .catalog import SECTIONS, keys_by_section, schema_key, section, test_kinds
 from .model import Case
@@ -134,8 +135,14 @@ class Builder(Checker):
             if sec.resolve is not None:
                 sec.resolve(values[name], context)
             specs[name] = sec.spec(**values[name])
-        return Case(path=self.path, given=data, overrides=overrides, source=self.source,
+        case = Case(path=self.path, given=data, overrides=overrides, source=self.source,
                     mix_result=context["mix_result"], **specs)
+        case_check = scenes.scene(kind).case_check   # across sections, on the built case
+        if case_check is not None:
+            case_check(case, self)
+            if self.problems:
+                raise CaseError(self.problems)
+        return case
 
     def _test_kind(self, data) -> str | None:
         table = data.get("test", {})

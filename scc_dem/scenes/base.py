@@ -13,7 +13,9 @@ class Scene:
     ``kind``: its ``[test] kind``. ``keys``: its [test] keys (``case.schema.kind_keys``);
     ``spec``: the frozen dataclass they become (field ``kind`` first, then one field per
     key); ``check(values, checker)``: checks across its keys; ``resolve(values, context)``:
-    derived defaults. ``entry``: the module with ``run(case, log=None, progress=None) ->
+    derived defaults. ``case_check(case, checker)``: checks of the built case across
+    sections (the mix, the coarse graining, the output against the test; imports no
+    engine). ``entry``: the module with ``run(case, log=None, progress=None) ->
     result dict`` and ``end_time(case) -> s``, imported only when a run starts (it brings
     the engine and Numba).
     """
@@ -24,6 +26,7 @@ class Scene:
     entry: str
     check: Callable | None = None
     resolve: Callable | None = None
+    case_check: Callable | None = None
 
     def _entry(self):
         return importlib.import_module(self.entry)

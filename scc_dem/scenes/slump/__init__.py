@@ -2,7 +2,7 @@
 lift and the flow-ceased watch (``schedule.py``), the run and its measurements
 (``scene.py``)."""
 from ..base import Scene
-from .keys import KEYS, SlumpTest, check
+from .keys import KEYS, SlumpTest, check, check_case
 
-SCENE = Scene(kind="slump", keys=KEYS, spec=SlumpTest, check=check,
+SCENE = Scene(kind="slump", keys=KEYS, spec=SlumpTest, check=check, case_check=check_case,
               entry="scc_dem.scenes.slump.scene")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ...case.consistency import check_frame_interval, check_opening
 from ...case.schema import NON_NEGATIVE, POSITIVE, Checker, Key, Spec, key_table, kind_keys
 
 KIND = "slump"
@@ -57,3 +58,11 @@ def check(t: dict, c: Checker) -> None:
             and t["base_plate_size_mm"] <= t["cone_bottom_diameter_mm"]:
         c.problem("test.base_plate_size_mm", "the cone does not fit on the plate "
                                              "(expected more than cone_bottom_diameter_mm)")
+
+
+def check_case(case, c: Checker) -> None:
+    """Frames within the run; the cone's top passes the grains, coarse-grained too."""
+    t = case.test
+    check_frame_interval(case, t.fill_settle_time_s + t.lift_time_s + t.max_time_s, c)
+    check_opening(case, t.cone_top_diameter_mm * 1e-3, "the cone's top",
+                  "test.cone_top_diameter_mm", c)

@@ -2,7 +2,7 @@
 gate and the discharge watch (``schedule.py``), the run and its measurements
 (``scene.py``)."""
 from ..base import Scene
-from .keys import KEYS, VFunnelTest, check, resolve
+from .keys import KEYS, VFunnelTest, check, check_case, resolve
 
 SCENE = Scene(kind="vfunnel", keys=KEYS, spec=VFunnelTest, check=check, resolve=resolve,
-              entry="scc_dem.scenes.vfunnel.scene")
+              case_check=check_case, entry="scc_dem.scenes.vfunnel.scene")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ...case.consistency import check_frame_interval, check_opening
 from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Checker, Key, Spec, key_table, kind_keys
 
 KIND = "vfunnel"
@@ -73,6 +74,14 @@ def check(t: dict, c: Checker) -> None:
     if full is not None and t["fill_height_mm"] is not None and t["fill_height_mm"] > full:
         c.problem("test.fill_height_mm", f"{t['fill_height_mm']:g} is above the "
                                          f"funnel (expected ≤ {full:g} mm)")
+
+
+def check_case(case, c: Checker) -> None:
+    """Frames within the run; the outlet passes the grains, coarse-grained too."""
+    t = case.test
+    check_frame_interval(case, t.max_time_s if t.gate_opens else
+                         t.rest_time_s + t.blocked_after_s, c)
+    check_opening(case, t.outlet_width_mm * 1e-3, "the outlet", "test.outlet_width_mm", c)
 
 
 def resolve(t: dict, context: dict) -> None:
