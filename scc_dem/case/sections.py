@@ -83,13 +83,19 @@ PASTE_KEYS: tuple[Key, ...] = (
     Key("paste", "bond_alpha_1", "float", 1.0, "",
         "α_1 in F_B1 = α_1·Cs·πR*², the peak bridge cohesion; 1 until calibrated",
         NON_NEGATIVE),
+    Key("paste", "yield_alpha", "float", 1.0, "",
+        "α_y in F_y = α_y·Cs·A, the tangential force at which a paste contact yields whatever "
+        "its normal load (law two_phase_bingham; A = πR*² in 3D, thickness-consistent in 2D, "
+        "docs/model.md)", NON_NEGATIVE),
     Key("paste", "bridge_contact_angle_deg", "float", 0.0, "deg",
         "contact angle θ in Lian's rupture distance S_rup = h + (1 + θ/2)·V_b^(1/3) "
         "(θ in rad there); 0 = fully wetting paste", ANGLE),
     Key("paste", "plastic_viscosity_pa_s", "float", None, "Pa·s",
-        "plastic viscosity of the paste; when given, the zone B/C damping follows from it "
-        "instead of from simulation.restitution", POSITIVE,
-        default_text="— (damping from restitution)"),
+        "plastic viscosity η of the paste; when given, the zone B/C normal damping is the "
+        "squeeze film 6πηR*²/h instead of from simulation.restitution; law two_phase_bingham "
+        "also shears the film at η·A/h", POSITIVE,
+        default_text="two_phase: — (damping from restitution); two_phase_bingham: "
+                     "1 Pa·s"),
     Key("paste", "cohesion_ramp_fraction", "float", 0.0, "",
         "fraction of h over which the snap-in cohesion of newly touching layers ramps in; "
         "0 = the jump 0 → −F_B1 of capillary-bridge models", FRACTION),
@@ -104,8 +110,10 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "2 = the paper's PFC2D idealisation (discs moving in the x–z plane), 3 = spheres",
         choices=(2, 3)),
     Key("simulation", "contact_law", "str", "two_phase", "",
-        "`two_phase` = the paper's four-zone grain–paste law, `hooke` = linear "
-        "spring–dashpot (the peer benchmark)", choices=("two_phase", "hooke")),
+        "`two_phase_bingham` = the four-zone normal law with a yield-stress paste in shear "
+        "(paste contacts yield at α_y·Cs·A, friction only between cores), `two_phase` = the "
+        "paper's law (Coulomb on every contact), `hooke` = linear spring–dashpot (the peer "
+        "benchmark)", choices=("two_phase_bingham", "two_phase", "hooke")),
     Key("simulation", "coarse_grain", "float", 1.0, "",
         "scale-up factor s: core radii and δ times s, contact forces per contact area kept",
         AT_LEAST_ONE),
@@ -226,6 +234,7 @@ class PasteSpec(Spec):
     recipe: tuple[PasteComponent, ...]
     bond_alpha_0: float
     bond_alpha_1: float
+    yield_alpha: float
     bridge_contact_angle_deg: float
     plastic_viscosity_pa_s: float | None
     cohesion_ramp_fraction: float

@@ -29,6 +29,7 @@ class ContactParams(NamedTuple):
     beta_core: float         # damping ratio in zone A (from the restitution coefficient)
     beta_paste: float        # damping ratio in zones B, C (used when viscosity == 0)
     viscosity: float         # Pa·s, paste plastic viscosity; > 0 → c = 6πηR*²/h in zones B, C
+                             # (two_phase_bingham: also the film's shear, c_t = η·A/h)
     ramp: float              # fraction of h over which snap-in cohesion ramps in (0 = jump)
     # --- shared ---
     kt_ratio: float          # k_t / k_n,local
@@ -39,7 +40,6 @@ class ContactParams(NamedTuple):
     mu_roll: float           # rolling-resistance coefficient (0 = off)
     # --- two-phase Bingham law (contact.bingham): the paste yields in shear at its stress ---
     alpha_yield: float = 0.0     # F_y = alpha_yield·Cs·A, the paste contact's shear yield force
-    shear_viscosity: float = 0.0  # Pa·s, η of the paste film in shear: F_v = η·A/h·v_t
     thickness_2d: float = 0.0    # m, disc thickness t in 2D (A scaled by t/(R_i+R_j)); 0 in 3D
 
 
@@ -77,8 +77,7 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
                      viscosity: float = 0.0, ramp: float = 0.0, kt_ratio: float = 2.0 / 7.0,
                      mu_core: float = 0.7, mu_paste: float = 0.5, mu_wall: float | None = None,
                      mu_roll: float = 0.1, tangential_damping: bool = True,
-                     alpha_yield: float = 0.0, shear_viscosity: float = 0.0,
-                     thickness_2d: float = 0.0) -> ContactParams:
+                     alpha_yield: float = 0.0, thickness_2d: float = 0.0) -> ContactParams:
     """Parameters of the paper's two-phase law (PHYSICS §3–4) and of its Bingham variant
     (the last three arguments; unused by the paper's law)."""
     beta = damping_ratio(restitution)
@@ -89,6 +88,5 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
         beta_paste=beta, viscosity=viscosity, ramp=ramp,
         kt_ratio=kt_ratio, tangential_damping=1.0 if tangential_damping else 0.0,
         mu_core=mu_core, mu_paste=mu_paste, mu_wall=mu_paste if mu_wall is None else mu_wall,
-        mu_roll=mu_roll, alpha_yield=alpha_yield, shear_viscosity=shear_viscosity,
-        thickness_2d=thickness_2d,
+        mu_roll=mu_roll, alpha_yield=alpha_yield, thickness_2d=thickness_2d,
     )

@@ -413,6 +413,11 @@ class Simulation:
                 f"system can release ({self._energy_scale:.3e} J) at step {self.step} "
                 f"(t = {self.time:.6g} s); fastest element {i}")
 
+    def allow_energy(self, joules: float) -> None:
+        """Raise the energy guard's bound by ``joules``: work a scene does on purpose (a
+        piston compressing the sample, a box shearing it) is not an instability."""
+        self._energy_scale += float(joules)
+
     def rearm_energy_guard(self):
         """Re-measure the releasable energy (after the scene adds energy on purpose)."""
         self._energy_scale = self._releasable_energy()
