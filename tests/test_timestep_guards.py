@@ -168,7 +168,22 @@ def test_step_respects_the_viscous_paste_damping():
     assert ts.critical <= viscous_limit * (1 + 1e-12), (ts.critical, viscous_limit)
     ts = choose_time_step(LAW_TWO_PHASE, p, st.radius, st.layer, st.mass, requested=0.9 * ts.critical)
     sim = Simulation(st, WallSet(2), LAW_TWO_PHASE, p, ts, gravity=(0.0, 0.0))
+    gap, v_rel = [], []
+    sim.attach(lambda s: (gap.append(s.position[1, 0] - s.position[0, 0] - 2 * R),
+                          v_rel.append(s.velocity[1, 0] - s.velocity[0, 0])), every_steps=1)
+    ke0 = st.kinetic_energy()
     sim.run(steps=2000)
+    v_rel, gap = np.array(v_rel), np.array(gap)
+    # stable: the approach speed decays step by step without changing sign (a step above the
+    # damped limit makes the dashpot overshoot: the sign alternates and |v| grows)
+    assert np.all(np.isfinite(v_rel)) and np.all(v_rel[:20] < 0)
+    assert np.all(np.diff(np.abs(v_rel[:20])) < 0)
+    # and it is the squeeze film that damps: |v| ~ exp(−c·t/m*), below 10⁻³ of the start
+    # after 10 m*/c (e⁻¹⁰ = 5·10⁻⁵; the restitution's dashpot alone would take ~400× longer)
+    k = int(math.ceil(10 * m_eff / c / ts.dt))
+    assert abs(v_rel[k]) < 1e-3 * abs(v_rel[0])
+    assert np.all((gap > 0) & (gap < h))                   # the pair stays in zone B
+    assert st.kinetic_energy() < 1e-6 * ke0
 
 
 @pytest.mark.parametrize("dim", [2, 3])
