@@ -127,12 +127,14 @@ def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
         assert 0 < res["relative_slump"] < 1
         assert not res["ran_off_plate"]
         assert res["mean_speed_at_lift_mm_s"] < 20     # the fill was at rest when lifted
-        if res["ended_by"] == "flow_ceased":
-            assert res["flow_ceased_at_s"] >= res["lift_started_at_s"]
-            # quiet for the hold time, and the cone's rim above the deposit (150 mm/s lift)
-            assert res["simulated_time_s"] >= res["flow_ceased_at_s"] + 0.2 - 1e-9
-            rim = 0.3 * (res["simulated_time_s"] - res["lift_started_at_s"])
-            assert rim > res["final_height_mm"] / 1e3
+        # both pastes come to rest well within the 1.5 s allowed (N1 at ~1.7 s, N4 at
+        # ~0.9 s of simulated time, lift included), so the run ends because the flow ceased
+        assert res["ended_by"] == "flow_ceased"
+        assert res["flow_ceased_at_s"] >= res["lift_started_at_s"]
+        # quiet for the hold time, and the cone's rim above the deposit (150 mm/s lift)
+        assert res["simulated_time_s"] >= res["flow_ceased_at_s"] + 0.2 - 1e-9
+        rim = 0.3 * (res["simulated_time_s"] - res["lift_started_at_s"])
+        assert rim > res["final_height_mm"] / 1e3
 
 
 def test_lower_cs_spreads_further(small_runs):
@@ -219,15 +221,27 @@ def test_plots_of_a_slump_run(small_runs, tmp_path):
 
 
 def test_3d_slump_runs_to_the_end(tmp_path):
-    """A tiny 3D run (half-size cone, grains ×8): the 3D path, its two diameters and t500."""
+    """A tiny 3D run (half-size cone, grains ×8): the 3D path, its two diameters and t500.
+
+    0.3 s after the lift the sample is still spreading, so the run goes to its end (fill +
+    lift + maximum time). t500 is the time the recorded spread history first reaches 500 mm:
+    this half-size sample spreads to ~210 mm, so it must be None — and the same history does
+    give a crossing time for a threshold it reaches (150 mm), so the path is exercised."""
+    from scc_dem import measure
     res = run_cli(tmp_path, "simulation.dimension=3", "simulation.coarse_grain=8",
                   "test.fill_settle_time_s=0.3", "test.lift_time_s=0.3", "test.max_time_s=0.3",
                   "output.frame_interval_s=0.2")
-    assert res["dimension"] == 3 and res["ended_by"] in ("flow_ceased", "max_time")
+    assert res["dimension"] == 3 and res["ended_by"] == "max_time"
+    assert res["simulated_time_s"] == pytest.approx(0.9, abs=2 * res["time_step_s"])
     dx, dy = res["spread_extents_mm"]
     assert res["spread_diameter_mm"] == pytest.approx(0.5 * (dx + dy))
     assert res["relative_spread"] > 1.0
-    assert res["t500_s"] is None or res["t500_s"] > 0
+    with h5py.File(res["output"], "r") as f:
+        t = f["observables/spread_diameter/time"][()]
+        d = f["observables/spread_diameter/value"][()]
+    assert d.max() < 0.5 and res["t500_s"] is None
+    t150 = measure.t500(t, d, 0.15, start_time=res["lift_started_at_s"])
+    assert t150 is not None and 0 < t150 < res["simulated_time_s"] - res["lift_started_at_s"]
     assert math.isfinite(res["final_height_mm"]) and res["final_height_mm"] < res["filled_height_mm"]
     with h5py.File(res["output"], "r") as f:
         assert f["particles/all/position/value"].shape[2] == 3
