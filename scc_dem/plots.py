@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-from scc_dem import measure  # noqa: E402
+from scc_dem import measure, references  # noqa: E402
 from scc_dem.output.hdf5 import read_run  # noqa: E402
 
 
@@ -86,10 +86,10 @@ def _plot_profile(run, out: Path) -> Path | None:
         spread = spread or (float(covered.max() - covered.min()) + width if len(covered) else None)
     if amount > 0 and spread:
         # tau0/(rho g) fixed by spread and amount; rho = g = 1 gives it directly
-        fn = measure.pancake_yield_stress_3d if dim == 3 else measure.pancake_yield_stress_2d
+        fn = references.pancake_yield_stress_3d if dim == 3 else references.pancake_yield_stress_2d
         t = fn(spread, 1.0, 1.0, amount)
         xr = np.linspace(-spread / 2, spread / 2, 400) if dim == 2 else np.linspace(0, spread / 2, 200)
-        ax.plot(xr * 1e3, measure.pancake_profile(xr, t, 1.0, 1.0, spread) * 1e3, "--", color="0.4",
+        ax.plot(xr * 1e3, references.pancake_profile(xr, t, 1.0, 1.0, spread) * 1e3, "--", color="0.4",
                 label="Roussel–Coussot pancake, same spread and volume")
     ax.set_xlabel("distance from the centre r (mm)" if dim == 3 else "x − x_c (mm)")
     ax.set_ylabel("height (mm)")

@@ -136,9 +136,19 @@ def _primitives(wall, dim):
     raise TypeError(f"unknown wall type {type(wall).__name__}")
 
 
+def segment_distance(x, z, a, b):
+    """Distance from the points (x, z) (arrays, m) to the segment from ``a`` = (x, z) to
+    ``b`` in the x–z plane, m: the array form of ``_segment_closest`` (the kernels' scalar
+    one), for a scene's geometry (which lattice sites keep clear of a wall)."""
+    ex, ez = b[0] - a[0], b[1] - a[1]
+    t = np.clip(((x - a[0]) * ex + (z - a[1]) * ez) / (ex * ex + ez * ez), 0.0, 1.0)
+    return np.hypot(x - (a[0] + t * ex), z - (a[1] + t * ez))
+
+
 @njit(cache=True, inline="always")
 def _segment_closest(px, pz, ax, az, bx, bz):
-    """Vector from the closest point of segment ab to p, in a plane."""
+    """Vector from the closest point of segment ab to p, in a plane (``segment_distance``
+    is its array form)."""
     ex, ez = bx - ax, bz - az
     l2 = ex * ex + ez * ez
     t = 0.0

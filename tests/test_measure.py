@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from scc_dem import measure as M
+from scc_dem import references as REF
 
 R = 0.002  # outer radius of the synthetic grains, m
 D = 2 * R
@@ -239,39 +240,39 @@ G = 9.81
 @pytest.mark.parametrize("spread_mm,tau0,centre_mm", [(550, 78.7, 43), (650, 34.1, 31), (750, 16.7, 23), (850, 8.9, 18)])
 def test_pancake_reproduces_physics_section_7(spread_mm, tau0, centre_mm):
     D_ = spread_mm / 1e3
-    t = M.pancake_yield_stress_3d(D_, RHO, G, ABRAMS)
+    t = REF.pancake_yield_stress_3d(D_, RHO, G, ABRAMS)
     assert t == pytest.approx(tau0, abs=0.1)  # §7 quotes them truncated
-    assert M.pancake_spread_3d(t, RHO, G, ABRAMS) == pytest.approx(D_, rel=1e-12)
-    assert M.pancake_profile(0.0, t, RHO, G, D_) * 1e3 == pytest.approx(centre_mm, abs=0.6)
+    assert REF.pancake_spread_3d(t, RHO, G, ABRAMS) == pytest.approx(D_, rel=1e-12)
+    assert REF.pancake_profile(0.0, t, RHO, G, D_) * 1e3 == pytest.approx(centre_mm, abs=0.6)
 
 
 def test_pancake_profile_holds_the_volume():
     D_ = 0.7
-    t = M.pancake_yield_stress_3d(D_, RHO, G, ABRAMS)
+    t = REF.pancake_yield_stress_3d(D_, RHO, G, ABRAMS)
     r = np.linspace(0, D_ / 2, 200001)
-    h = M.pancake_profile(r, t, RHO, G, D_)
+    h = REF.pancake_profile(r, t, RHO, G, D_)
     vol = np.trapezoid(2 * np.pi * r * h, r)
     assert vol == pytest.approx(ABRAMS, rel=1e-3)
-    assert M.pancake_profile(np.array([0.36, -0.4]), t, RHO, G, D_).tolist() == [0.0, 0.0]
+    assert REF.pancake_profile(np.array([0.36, -0.4]), t, RHO, G, D_).tolist() == [0.0, 0.0]
 
 
 def test_pancake_2d_area_and_inverse():
     area = 0.045  # the Abrams cone's axial section, m²
     t = 20.0
-    W = M.pancake_spread_2d(t, RHO, G, area)
+    W = REF.pancake_spread_2d(t, RHO, G, area)
     x = np.linspace(-W / 2, W / 2, 400001)
-    assert np.trapezoid(M.pancake_profile(x, t, RHO, G, W), x) == pytest.approx(area, rel=1e-4)
-    assert M.pancake_yield_stress_2d(W, RHO, G, area) == pytest.approx(t, rel=1e-12)
+    assert np.trapezoid(REF.pancake_profile(x, t, RHO, G, W), x) == pytest.approx(area, rel=1e-4)
+    assert REF.pancake_yield_stress_2d(W, RHO, G, area) == pytest.approx(t, rel=1e-12)
 
 
 def test_slump_regime_limits_and_trend():
     H0 = 0.3
     scale = RHO * G * H0
-    assert M.slump_regime(0.0, RHO, G, H0) == 1.0
-    assert M.slump_regime(7 / 24 * scale, RHO, G, H0) == 0.0
-    assert M.slump_regime(0.999 * 7 / 24 * scale, RHO, G, H0) < 0.01  # continuous at no-slump
-    assert M.slump_regime(1e-6 * scale, RHO, G, H0) > 0.99
-    values = [M.slump_regime(f * scale, RHO, G, H0) for f in np.linspace(0.01, 0.28, 15)]
+    assert REF.slump_regime(0.0, RHO, G, H0) == 1.0
+    assert REF.slump_regime(7 / 24 * scale, RHO, G, H0) == 0.0
+    assert REF.slump_regime(0.999 * 7 / 24 * scale, RHO, G, H0) < 0.01  # continuous at no-slump
+    assert REF.slump_regime(1e-6 * scale, RHO, G, H0) > 0.99
+    values = [REF.slump_regime(f * scale, RHO, G, H0) for f in np.linspace(0.01, 0.28, 15)]
     assert all(a > b for a, b in zip(values, values[1:]))
     # τ0' = 0.1: h0' solves (1+h)³ − 1 = 0.6 (1+h)²  ⇒ check the returned s' against it
     h = 0.0
@@ -280,16 +281,16 @@ def test_slump_regime_limits_and_trend():
         h = (lo + hi) / 2
         lo, hi = (h, hi) if (1 + h) ** 3 - 1 < 0.6 * (1 + h) ** 2 else (lo, h)
     expected = 1 - h - 0.2 * math.log(7 / ((1 + h) ** 3 - 1))
-    assert M.slump_regime(0.1 * scale, RHO, G, H0) == pytest.approx(expected, rel=1e-9)
+    assert REF.slump_regime(0.1 * scale, RHO, G, H0) == pytest.approx(expected, rel=1e-9)
 
 
 def test_beverloo():
     rho_b, d = 1690.0, 1.6e-3
-    w3 = M.beverloo_mass_flow_rate(rho_b, 0.1, d)
+    w3 = REF.beverloo_mass_flow_rate(rho_b, 0.1, d)
     assert w3 == pytest.approx(0.58 * rho_b * math.sqrt(9.81) * (0.1 - 1.5 * d) ** 2.5)
-    w2 = M.beverloo_mass_flow_rate(rho_b, 0.065, d, dimension=2)
+    w2 = REF.beverloo_mass_flow_rate(rho_b, 0.065, d, dimension=2)
     assert w2 == pytest.approx(1.03 * rho_b * math.sqrt(9.81) * (0.065 - 1.5 * d) ** 1.5)
-    slot = M.beverloo_mass_flow_rate(rho_b, 0.065, d, outlet_length=0.075)
+    slot = REF.beverloo_mass_flow_rate(rho_b, 0.065, d, outlet_length=0.075)
     assert slot == pytest.approx(w2 * (0.075 - 1.5 * d))
-    assert M.beverloo_mass_flow_rate(rho_b, 1.4 * d, d) == 0.0
-    assert M.beverloo_mass_flow_rate(rho_b, 0.2, d) / w3 == pytest.approx(((0.2 - 1.5 * d) / (0.1 - 1.5 * d)) ** 2.5)
+    assert REF.beverloo_mass_flow_rate(rho_b, 1.4 * d, d) == 0.0
+    assert REF.beverloo_mass_flow_rate(rho_b, 0.2, d) / w3 == pytest.approx(((0.2 - 1.5 * d) / (0.1 - 1.5 * d)) ** 2.5)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scc_dem import measure
+from scc_dem import references
 from scc_dem.output import RunWriter
 from scc_dem.plots import plot_run, plot_sweep
 
@@ -89,7 +89,7 @@ def test_missing_observables_and_frames_are_skipped(tmp_path):
 
 def test_profile_from_results_without_frames(tmp_path):
     x = np.linspace(0, 0.3, 30)
-    h = measure.pancake_profile(x, 20.0, 2344.0, 9.81, 0.62)
+    h = references.pancake_profile(x, 20.0, 2344.0, 9.81, 0.62)
     h5 = write_run(tmp_path / "res.h5", 3, "slump", observables=False, fields=("velocity",),
                    results={"profile_position_m": x, "profile_height_m": h, "spread_diameter_mm": 620.0})
     assert [p.name for p in plot_run(h5)] == ["res_profile.png"]

@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from scc_dem.case import load_case
 from scc_dem.cli import app
 from scc_dem.plots import plot_run
+from scc_dem.scenes.slump import geometry as slump_geometry
 from scc_dem.scenes.slump import scene as slump
 from scc_dem.scenes.common import element_count
 
@@ -58,18 +59,18 @@ def case_with(*sets, path=SMALL):
 def test_abrams_cone_volume_and_section():
     c3 = case_with("simulation.dimension=3", path=ROOT / "cases" / "slump_N3_3d.toml")
     c2 = case_with(path=ROOT / "cases" / "slump_N3.toml")
-    assert slump.ConeGeometry(c3).measure == pytest.approx(5.498e-3, rel=1e-3)   # 5.50 L
-    assert slump.ConeGeometry(c2).measure == pytest.approx(0.045)                # 200/100 × 300 mm
+    assert slump_geometry.ConeGeometry(c3).measure == pytest.approx(5.498e-3, rel=1e-3)   # 5.50 L
+    assert slump_geometry.ConeGeometry(c2).measure == pytest.approx(0.045)                # 200/100 × 300 mm
     # 2D at real size: ΣN·t·A elements, about 12 000 (the lead's estimate)
-    assert element_count(c2, slump.ConeGeometry(c2).measure) == pytest.approx(12_000, rel=0.05)
+    assert element_count(c2, slump_geometry.ConeGeometry(c2).measure) == pytest.approx(12_000, rel=0.05)
 
 
 @pytest.mark.parametrize("name,dim,grain", [("slump_N3", 2, 4), ("slump_small", 3, 8)])
 def test_fill_puts_the_mix_count_inside_cone_and_hopper_without_contact(name, dim, grain):
     case = case_with(f"simulation.dimension={dim}", f"simulation.coarse_grain={grain}",
                      path=ROOT / "cases" / f"{name}.toml")
-    geom = slump.ConeGeometry(case)
-    elements, pos, top = slump.fill(case, geom, np.random.default_rng(3))
+    geom = slump_geometry.ConeGeometry(case)
+    elements, pos, top = slump_geometry.fill(case, geom, np.random.default_rng(3))
     n = element_count(case, geom.measure)
     assert len(pos) == n == len(elements.radius)
     r = elements.outer_radius
@@ -81,18 +82,18 @@ def test_fill_puts_the_mix_count_inside_cone_and_hopper_without_contact(name, di
     np.fill_diagonal(d, np.inf)
     assert np.all(d > r[:, None] + r[None, :])             # no two elements touch
     # reproducible from the seed
-    _, again, _ = slump.fill(case, geom, np.random.default_rng(3))
+    _, again, _ = slump_geometry.fill(case, geom, np.random.default_rng(3))
     np.testing.assert_array_equal(pos, again)
 
 
 def test_hopper_only_when_the_cone_cannot_hold_the_lattice():
     c2 = case_with(path=ROOT / "cases" / "slump_N3.toml")      # real size 2D: fits
-    g2 = slump.ConeGeometry(c2)
-    *_, top = slump.fill(c2, g2, np.random.default_rng(1))
+    g2 = slump_geometry.ConeGeometry(c2)
+    *_, top = slump_geometry.fill(c2, g2, np.random.default_rng(1))
     assert top == g2.height and "hopper" not in g2.walls(top).names
     c3 = case_with("simulation.coarse_grain=8", path=ROOT / "cases" / "slump_N3_3d.toml")
-    g3 = slump.ConeGeometry(c3)
-    *_, top = slump.fill(c3, g3, np.random.default_rng(1))
+    g3 = slump_geometry.ConeGeometry(c3)
+    *_, top = slump_geometry.fill(c3, g3, np.random.default_rng(1))
     walls = g3.walls(top)
     assert top > g3.height and walls.names.count("hopper") == 1
 

@@ -15,7 +15,10 @@ import numpy as np
 import pytest
 
 from scc_dem.case import case_from_dict, load_case
+from scc_dem.scenes.vfunnel import geometry as vfunnel_geometry
+from scc_dem.scenes.vfunnel import measurements as vfunnel_measurements
 from scc_dem.scenes.vfunnel import scene as vfunnel
+from scc_dem.walls import segment_distance
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "cases" / "vfunnel_small.toml"
@@ -30,17 +33,17 @@ def small_case(tmp_path, *overrides):
 
 
 def test_vf_classes_follow_en_206():
-    assert vfunnel.vf_class(3.0) == "VF1"
-    assert vfunnel.vf_class(8.99) == "VF1"
-    assert vfunnel.vf_class(9.0) == "VF2"
-    assert vfunnel.vf_class(25.0) == "VF2"
-    assert vfunnel.vf_class(25.01) is None
-    assert vfunnel.vf_class(None) is None
+    assert vfunnel_measurements.vf_class(3.0) == "VF1"
+    assert vfunnel_measurements.vf_class(8.99) == "VF1"
+    assert vfunnel_measurements.vf_class(9.0) == "VF2"
+    assert vfunnel_measurements.vf_class(25.0) == "VF2"
+    assert vfunnel_measurements.vf_class(25.01) is None
+    assert vfunnel_measurements.vf_class(None) is None
 
 
 def test_en_12350_9_funnel_volume():
     case = case_from_dict({"test": {"kind": "vfunnel"}, "simulation": {"dimension": 3}})
-    geom = vfunnel.FunnelGeometry(case)
+    geom = vfunnel_geometry.FunnelGeometry(case)
     # (515 + 65)/2 × 450 + 65 × 150 mm² = 140 250 mm², times 75 mm deep: 10.52 L
     assert geom.section_area(geom.height) == pytest.approx(0.14025)
     assert geom.measure(geom.height) == pytest.approx(0.14025 * 0.075)
@@ -53,14 +56,14 @@ def test_filling_starts_clear_of_every_wall(dim):
     case = case_from_dict({"test": {"kind": "vfunnel", "top_width_mm": 180, "outlet_width_mm": 56,
                                     "taper_height_mm": 120, "outlet_height_mm": 40, "depth_mm": 40},
                            "simulation": {"dimension": dim, "coarse_grain": 5}})
-    geom = vfunnel.FunnelGeometry(case)
-    elements, pos, top = vfunnel.fill(case, geom, np.random.default_rng(3))
+    geom = vfunnel_geometry.FunnelGeometry(case)
+    elements, pos, top = vfunnel_geometry.fill(case, geom, np.random.default_rng(3))
     r = elements.outer_radius
     x, z = pos[:, 0], pos[:, -1]
     assert np.all(z - r > 0.0)
     for segs in geom.segments(top).values():
         for a, b in segs:
-            assert np.all(vfunnel._segment_distance(x, z, a, b) > r)
+            assert np.all(segment_distance(x, z, a, b) > r)
     assert np.all(np.abs(x) < geom.half_width(z))
     if dim == 3:
         assert np.all((pos[:, 1] - r > 0.0) & (pos[:, 1] + r < geom.depth))
@@ -70,7 +73,7 @@ def test_filling_starts_clear_of_every_wall(dim):
 def test_outlet_clear_sees_down_between_the_grains(dim):
     case = case_from_dict({"test": {"kind": "vfunnel", "outlet_width_mm": 50, "depth_mm": 20},
                            "simulation": {"dimension": dim}})
-    geom = vfunnel.FunnelGeometry(case)
+    geom = vfunnel_geometry.FunnelGeometry(case)
     x = np.arange(-0.02, 0.0201, 0.01)               # a layer over the outlet, 10 mm apart
     if dim == 2:
         layer = np.column_stack([x, np.full(len(x), 0.05)])
@@ -78,12 +81,12 @@ def test_outlet_clear_sees_down_between_the_grains(dim):
         gx, gy = np.meshgrid(x, [0.0, 0.01, 0.02], indexing="ij")
         layer = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.05)])
     n = len(layer)
-    assert not vfunnel.outlet_clear(layer, np.full(n, 0.0075), geom)   # overlapping outlines
-    assert vfunnel.outlet_clear(layer, np.full(n, 0.004), geom)        # gaps between them
+    assert not vfunnel_measurements.outlet_clear(layer, np.full(n, 0.0075), geom)   # overlapping outlines
+    assert vfunnel_measurements.outlet_clear(layer, np.full(n, 0.004), geom)        # gaps between them
     below = layer.copy()
     below[:, -1] = -0.01                             # under the gate: already discharged
-    assert vfunnel.outlet_clear(below, np.full(n, 0.0075), geom)
-    assert vfunnel.outlet_clear(layer[:0], np.zeros(0), geom)
+    assert vfunnel_measurements.outlet_clear(below, np.full(n, 0.0075), geom)
+    assert vfunnel_measurements.outlet_clear(layer[:0], np.zeros(0), geom)
 
 
 def test_steady_rate_is_the_slope_in_the_middle():
@@ -91,8 +94,8 @@ def test_steady_rate_is_the_slope_in_the_middle():
     total = 10.0
     out = np.clip(4.0 * (t - 0.5), 0.0, total)       # 4 kg/s from t = 0.5 s
     out[t > 2.5] = total
-    assert vfunnel.steady_discharge_rate(t, total - out, total) == pytest.approx(4.0)
-    assert vfunnel.steady_discharge_rate(t[:3], np.full(3, total), total) is None
+    assert vfunnel_measurements.steady_discharge_rate(t, total - out, total) == pytest.approx(4.0)
+    assert vfunnel_measurements.steady_discharge_rate(t[:3], np.full(3, total), total) is None
 
 
 # ----------------------------------------------------------------------------- runs
@@ -186,7 +189,7 @@ def test_small_case_through_sccdem_run(tmp_path, monkeypatch):
         assert key in res
     assert res["kind"] == "vfunnel" and res["ended_by"] == "empty"
     assert res["self_compacting"] is True and res["blocked"] is False
-    assert res["vf_class"] == vfunnel.vf_class(res["flow_time_s"]) == "VF1"
+    assert res["vf_class"] == vfunnel_measurements.vf_class(res["flow_time_s"]) == "VF1"
     assert res["gate_opened_at_s"] == pytest.approx(0.4, abs=1e-4)
     assert res["mass_left_kg"] <= 0.005 * res["mass_total_kg"]
     # EN 12350-9's reading, the first view down through the outlet, comes with the last grains

@@ -39,6 +39,7 @@ import h5py
 import numpy as np
 
 from scc_dem.errors import SccDemError
+from scc_dem.results import to_jsonable  # the result object's JSON form
 
 SCHEMA_VERSION = 1
 H5MD_VERSION = (1, 1)
@@ -78,24 +79,6 @@ def field_shape(name: str, n_particles: int, dimension: int) -> tuple[int, ...]:
     if kind == "rotation":
         return (n_particles, 1 if dimension == 2 else 3)
     return (n_particles,)
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Convert ``obj`` to plain JSON types: numpy scalars and arrays, tuples, paths;
-    non-finite floats become None (JSON has no NaN)."""
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return to_jsonable(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if obj is None or isinstance(obj, (bool, int, str)):
-        return obj
-    return str(obj)
 
 
 def _dumps(obj: Any) -> str:

@@ -1,4 +1,4 @@
-"""The peer benchmark scene 'settle' (../shared/bench/peers/README.md), runnable as a case.
+"""The peer benchmark scene 'settle' (../shared/bench/peers/README.md), runnable as a case: the run.
 
 20 × 20 × 50 spheres on a jittered simple-cubic lattice fall into a box (floor and four side
 walls, no lid) under the Hooke law, for a fixed number of steps at a fixed time step. The
@@ -7,12 +7,13 @@ jitter seed; x and y jittered, z not), so all codes start from the same position
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 from ...case import Case
+from ...results import base_results
 from ...walls import Plane, WallSet
-from ..common import Elements, Recorder, base_results, make_simulation
+from ..common import Elements, make_simulation
+from ..recording import Recorder
 
 KIND = "settle"
 

@@ -1,0 +1,84 @@
+"""The run file of a scene: where its files go, and the ``Recorder`` that attaches the
+HDF5 writer to a simulation (frames, observables, results; an interrupted run leaves a
+readable file)."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .. import __version__
+from ..case import Case
+from ..engine import Simulation
+
+
+def output_paths(case: Case) -> dict[str, Path]:
+    out = Path(case.output.directory)
+    stem = case.output.name
+    return {"dir": out, "h5": out / f"{stem}.h5", "xdmf": out / f"{stem}.xdmf",
+            "json": out / f"{stem}.json"}
+
+
+class Recorder:
+    """Attaches the run file's writer to a simulation: frames of the requested fields every
+    ``output.frame_interval_s``, and the scene's observables every
+    ``output.observable_interval_s`` (``observables(snapshot) -> dict``, always including
+    the kinetic energy). Closes the file with the results; an interrupted run leaves the file
+    readable with ``complete = False``."""
+
+    def __init__(self, case: Case, sim: Simulation, kind: str, box_lo, box_hi,
+                 observables: Callable | None = None):
+        from ..output import RunWriter
+        self.case = case
+        self.paths = output_paths(case)
+        self.paths["dir"].mkdir(parents=True, exist_ok=True)
+        out = case.output
+        self.fields = list(out.fields) if out.frame_interval_s > 0 else []
+        st = sim.state
+        self.writer = RunWriter(
+            self.paths["h5"], dimension=st.dimension, n_particles=st.n, fields=self.fields,
+            kind=kind, case_given=case.given, case_resolved=case.resolved(),
+            box_lo=np.asarray(box_lo, float), box_hi=np.asarray(box_hi, float),
+            creator_version=__version__, constants={"mass": st.mass},
+            paste_layer_thickness=float(st.layer.max()) if st.n else 0.0)
+        self._observables = observables
+        self.history: dict[str, list] = {"time": []}
+        if self.fields:
+            sim.attach(self._frame, every_s=out.frame_interval_s)
+        sim.attach(self._observe, every_s=out.observable_interval_s)
+
+    def _frame(self, snap):
+        arrays = {f: np.array(snap.get(f)) for f in self.fields}
+        self.writer.write_frame(snap.step, snap.time, arrays)
+
+    def _observe(self, snap):
+        values = {"kinetic_energy": snap.kinetic_energy}
+        if self._observables is not None:
+            values.update(self._observables(snap))
+        self.writer.write_observables(snap.step, snap.time, values)
+        self.history["time"].append(snap.time)
+        for k, v in values.items():
+            self.history.setdefault(k, []).append(v)
+
+    def finish(self, results: dict, complete: bool = True) -> None:
+        from ..output import write_xdmf
+        self.writer.write_results(results)
+        self.writer.close(complete=complete)
+        if self.fields and "position" in self.fields:
+            write_xdmf(self.paths["h5"], self.paths["xdmf"])
+
+    def abort(self) -> None:
+        self.writer.close(complete=False)
+
+    def run(self, sim: Simulation, progress=None, **until):
+        """``sim.run(**until)``; on any exception (instability, Ctrl-C) the run file is closed
+        as incomplete — readable — before the exception goes on. Returns (status, wall s)."""
+        t0 = time.perf_counter()
+        try:
+            status = sim.run(progress=progress, **until)
+        except BaseException:
+            self.abort()
+            raise
+        return status, time.perf_counter() - t0

@@ -1,0 +1,43 @@
+"""The V-funnel's run file: elements discharged from the funnel leave the simulation, but
+every frame keeps all the elements the run started with."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..recording import Recorder
+
+
+class FunnelRecorder(Recorder):
+    """The Recorder, for a run whose elements leave the simulation: frames keep every
+    element the run started with; one taken out stays where it was, at rest."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.ids = np.arange(self.writer.n_particles)   # original index of each live element
+        self._last: dict[str, np.ndarray] = {}
+
+    def _frame(self, snap):
+        arrays = {}
+        for f in self.fields:
+            live = np.array(snap.get(f))
+            if f not in self._last:
+                self._last[f] = np.zeros((self.writer.n_particles,) + live.shape[1:])
+            self._last[f][self.ids] = live
+            arrays[f] = self._last[f]
+        self.writer.write_frame(snap.step, snap.time, arrays)
+
+    def remove(self, sim, keep: np.ndarray) -> int:
+        """Take the elements where ``keep`` is False out of ``sim``; later frames show them
+        where they are now, with zero velocity (and force)."""
+        keep = np.asarray(keep, bool)
+        gone = self.ids[~keep]
+        snap = sim.snapshot()
+        for f in self.fields:
+            if f not in self._last:
+                continue
+            if f in ("position", "radius"):
+                self._last[f][gone] = np.array(snap.get(f))[~keep]
+            else:
+                self._last[f][gone] = 0.0
+        self.ids = self.ids[keep]
+        return sim.remove_elements(keep)
