@@ -11,7 +11,8 @@ For each case it prints how the run ended (the result, or the error's first line
 elements, the time step and its fraction of the critical one, steps, wall time, spread D,
 slump H_s, stray elements, whether it ran off the plate, and a verdict:
 
-- ``sound``: finite D and H_s, no stray element, not off the plate, and — for the cases
+- ``sound``: finite D and 0 ≤ H_s ≤ H0, not off the plate, the fill at rest when the cone
+  was lifted (mean speed below 50 mm/s; stray elements are counted, not judged), and — for the cases
   that should not change the physics (stiffer grains, a smaller time step) — D within
   3 seed standard deviations of the baseline's (the seed scatter is measured on the
   baseline with ``--seeds`` seeds);
@@ -47,13 +48,21 @@ CASES = {
     "stiff_x1000": (["simulation.overlap_target_fraction=0.00001"], "same"),
     "cs_0": (["paste.characteristic_stress_pa=0"], "sound"),
     "cs_1000": (["paste.characteristic_stress_pa=1000"], "sound"),
-    "thin_paste": (["mix.paste_volume_fraction=0.26"], "sound"),    # V_pv = 0.257: δ_pex → 0
+    # V_pv = (ρ_s/ρ_b − 1)·V_s = 0.5148·V_s: V_s = 0.66 leaves V_pex = 0.0002, δ_pex → 0
+    "thin_paste": (["mix.aggregate_volume_fraction=0.66", "mix.paste_volume_fraction=0.34"],
+                   "sound"),
     "wide_grading": (["mix.aggregate_min_diameter_mm=0.4", "mix.aggregate_max_diameter_mm=4.0"],
                      "sound"),                                    # R_max/R_min = 10
+    "wide_settled": (["mix.aggregate_min_diameter_mm=0.4", "mix.aggregate_max_diameter_mm=4.0",
+                      "test.fill_settle_time_s=1.2"], "sound"),    # the same, fill at rest
     "viscous_100": (["paste.plastic_viscosity_pa_s=100"], "sound"),
     "small_dt": (["simulation.time_step_safety=0.02"], "same"),
     "forced_dt": (["simulation.time_step_s=2e-3", "simulation.force_time_step=true"], "stop"),
 }
+
+
+#: a fill moving faster than this when the cone is lifted was not at rest (mm/s)
+LIFT_SPEED_LIMIT_MM_S = 50.0
 
 
 def run_one(overrides, directory, name):
@@ -122,10 +131,14 @@ def main(argv=None) -> int:
             bad += 0 if ok or r["kind"] == "stopped" else 1
             continue
         d, hs = r.get("spread_diameter_mm"), r.get("slump_mm")
-        sound = (finite(d, hs) and r.get("stray_elements", 0) == 0 and not r.get("ran_off_plate")
-                 and 0 <= hs <= 1.2 * 150 and d > 0)
+        sound = (finite(d, hs) and not r.get("ran_off_plate") and 0 <= hs <= 150 and d > 0)
+        moving = r.get("mean_speed_at_lift_mm_s") or 0.0
         if not sound:
             verdict, bad = "GARBAGE", bad + 1
+        elif moving > LIFT_SPEED_LIMIT_MM_S:
+            verdict, bad = (f"GARBAGE: the cone was lifted while the fill still moved at "
+                            f"{moving:.0f} mm/s (hopper {r.get('hopper_height_mm', 0):.0f} mm)",
+                            bad + 1)
         elif expect == "stop":
             verdict, bad = "sound, but the stability error was expected", bad + 1
         elif expect == "same" and finite(d_std) and abs(d - d_base) > 3 * d_std:
