@@ -13,6 +13,7 @@ key or file name print as typed.
 """
 import functools
 import json
+import shlex
 from pathlib import Path
 from typing import Annotated, Any, Iterable, Optional, Sequence
 
@@ -24,7 +25,7 @@ from rich.text import Text
 
 from . import __version__
 from .case import Case, KEYS, case_from_dict, load_case, parse_override
-from .errors import SccDemError
+from .errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
 from .mix import MixResult
 from .output.hdf5 import to_jsonable  # one JSON conversion for files and stdout
 
@@ -126,6 +127,10 @@ def main(
 
     A case file (TOML, docs/case-files.md) describes the mix, the paste, the test and the
     numerics; every command takes one, and --set section.key=value changes any key.
+
+    Exit codes: 0 success; 1 some sweep variants failed; 2 bad input (case file, --set,
+    command line, an existing run file without --overwrite); 3 a run stopped by a
+    numerical-stability guard; 130 interrupted (Ctrl-C, SIGTERM).
     """
 
 
@@ -293,16 +298,29 @@ def run_command(
     json_: Annotated[bool, typer.Option("--json", help="Print only the result object, as JSON, on stdout.")] = False,
     quiet: QuietOption = False,
     plot: Annotated[Optional[bool], typer.Option("--plot/--no-plot", help="Draw the plots after the run (default: the case's output.plots).")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing run file of the same name (else: exit code 2, nothing written).")] = False,
 ):
-    """Run a case (slump flow, V-funnel, or the settle benchmark) and print its result."""
-    from .runner import run_case
+    """Run a case (slump flow, V-funnel, or the settle benchmark) and print its result.
+
+    The run file is written as NAME.partial.h5 and becomes NAME.h5 when the run is
+    complete. Exit codes: 0 done; 2 bad input, or NAME.h5 exists without --overwrite;
+    3 stopped by a stability guard; 130 interrupted (Ctrl-C or SIGTERM stop at the end of
+    the current chunk of steps; a second Ctrl-C at once). A stopped run leaves its
+    NAME.partial.h5, readable, with the attribute `stopped` saying why.
+    """
+    from .output.hdf5 import partial_path
+    from .runner import output_paths, run_case
     c = load_case_or_exit(case, set_)
     try:
-        result = run_case(c, quiet=quiet or json_, plots=plot)
-    except KeyboardInterrupt:
-        typer.echo(f"{c.source}: interrupted; the run file written so far stays readable "
-                   f"(complete = False)", err=True)
-        raise typer.Exit(130) from None
+        result = run_case(c, quiet=quiet or json_, plots=plot, overwrite=overwrite)
+    except KeyboardInterrupt as err:
+        partial = partial_path(output_paths(c)["h5"])
+        when = f" ({err})" if str(err) else ""
+        again = shlex.join(["sccdem", "run", str(case)]
+                           + [a for s in set_ for a in ("--set", s)])
+        typer.echo(f"{c.source}: interrupted{when}; what was written so far is in {partial} "
+                   f"(readable, complete = False). To start over: {again}", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     if json_:
         print_json(result)
     else:
@@ -411,7 +429,7 @@ def sweep_command(
     except KeyboardInterrupt:
         typer.echo(f"sweep {plan.source}: interrupted; the run files of finished variants "
                    f"stay, no CSV written", err=True)
-        raise typer.Exit(130) from None
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     written = [sw.write_csv(plan, outcomes, csv_path)]
     if plot:
         png = sw.plot_sweep_if_useful(plan, outcomes, csv_path.with_suffix(".png"))
@@ -434,7 +452,7 @@ def sweep_command(
             first = (o.error.splitlines() or [""])[0]
             typer.echo(f"sweep: {o.variant.name} failed: {first}", err=True)
         typer.echo(f"sweep: {len(failed)} of {len(outcomes)} variants failed", err=True)
-        raise typer.Exit(1)
+        raise typer.Exit(EXIT_FAILED)
 
 
 # ----------------------------------------------------------------------------- study

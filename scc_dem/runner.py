@@ -7,27 +7,77 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import threading
+from contextlib import contextmanager
 
 from . import _numba_cache
 from .case import Case
-from .output.hdf5 import to_jsonable
+from .errors import RunInterrupted, SccDemError
 from .progress import RunProgress
-from .scenes import scene_module
-from .scenes.common import output_paths
+from .results import to_jsonable
+from .scenes import scene as find_scene
+from .scenes.recording import output_paths
 
 
-def run_case(case: Case, quiet: bool = False, plots: bool | None = None) -> dict:
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def stop_requests():
+    """While the block runs, SIGINT (Ctrl-C) and SIGTERM only *ask* the run to stop: the
+    returned list gets the signal's name, and the run stops at the end of its current chunk of
+    steps (``RunInterrupted`` from the progress callback), with the run file closed as
+    incomplete. A second signal stops at once (KeyboardInterrupt). Outside the main thread
+    (a sweep's worker threads) signals cannot be caught and nothing changes."""
+    requested: list[str] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield requested
+        return
+
+    def ask(signum, frame):
+        if requested:
+            raise KeyboardInterrupt
+        requested.append(signal.Signals(signum).name)
+        os.write(2, b"\nstopping at the end of the current chunk of steps "
+                    b"(Ctrl-C again: stop at once)\n")
+
+    previous = {sig: signal.signal(sig, ask) for sig in STOP_SIGNALS}
+    try:
+        yield requested
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def check_output_free(case: Case, overwrite: bool) -> None:
+    """Refuse to run over an existing run file unless ``overwrite`` (SccDemError, exit 2)."""
+    h5 = output_paths(case)["h5"]
+    if h5.exists() and not overwrite:
+        raise SccDemError(f"{h5}: a run file of that name exists; --overwrite replaces it, "
+                          f"--set output.name=OTHER writes beside it")
+
+
+def run_case(case: Case, quiet: bool = False, plots: bool | None = None,
+             overwrite: bool = True) -> dict:
     """Run ``case`` and return its result object; writes the HDF5 run file, the XDMF file and
     (when ``output.json_file``) the JSON result beside it. Progress and log lines go to stderr
-    unless ``quiet``."""
-    scene = scene_module(case.test.kind)
+    unless ``quiet``. ``overwrite=False``: an existing run file is an SccDemError, raised
+    before anything is written (``sccdem run`` without --overwrite). SIGINT/SIGTERM stop the
+    run at a safe point: ``RunInterrupted``, the run file left as ``NAME.partial.h5``."""
+    check_output_free(case, overwrite)
+    scene = find_scene(case.test.kind)
     end = max(scene.end_time(case), 1e-9)
-    with RunProgress(end, f"{case.test.kind} {case.output.name}", quiet=quiet) as bar:
+    with RunProgress(end, f"{case.test.kind} {case.output.name}", quiet=quiet) as bar, \
+            stop_requests() as stop:
         if _numba_cache.cache_is_cold():
             bar.log(f"compiling the simulation kernels once (about 1–3 min; later runs reuse "
                     f"them from {_numba_cache.cache_dir()})")
+
         def progress(sim):
             bar.update(sim.time, sim.step)
+            if stop:
+                raise RunInterrupted(f"{stop[0]} at step {sim.step} (t = {sim.time:.4g} s)")
         result = scene.run(case, log=bar.log, progress=progress)
     paths = output_paths(case)
     if case.output.json_file:

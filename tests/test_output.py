@@ -15,6 +15,7 @@ from rich.console import Console
 
 from scc_dem.errors import SccDemError
 from scc_dem.output import FIELDS, RunWriter, field_shape, read_run, write_xdmf
+from scc_dem.output.hdf5 import NOT_CLOSED, partial_path
 from scc_dem.progress import RunProgress
 
 CASE = {
@@ -200,8 +201,10 @@ def test_interrupted_run_stays_readable(tmp_path):
     """)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 3, proc.stderr
-    run = read_run(path)
+    assert not path.exists()                 # only a complete run gets the final name
+    run = read_run(partial_path(path))
     assert run["complete"] is False and run["kind"] == "vfunnel"
+    assert run["stopped"] == NOT_CLOSED
     assert len(run["frame_times"]) == 2
     np.testing.assert_array_equal(run["frame"](1)["position"], np.ones((3, 3)))
     np.testing.assert_array_equal(run["observables"]["mass_left"]["value"], [5.0, 4.0])
@@ -213,8 +216,9 @@ def test_exception_inside_context_marks_incomplete(tmp_path):
         with make_writer(path, 2, ["position"]) as w:
             w.write_frame(0, 0.0, frame_arrays(4, 2, 0))
             raise RuntimeError("blew up")
-    run = read_run(path)
+    run = read_run(partial_path(path))
     assert run["complete"] is False and len(run["frame_times"]) == 1
+    assert run["stopped"] == "error: RuntimeError: blew up"
 
 
 def test_read_run_refuses_missing_and_foreign_files(tmp_path):

@@ -54,7 +54,8 @@ def test_forced_unstable_step_stops_with_a_message_and_a_readable_file(tmp_path)
                "--set", "simulation.force_time_step=true", "--set", "test.steps=2000")
     assert res.exit_code == 3              # a stability stop, distinct from bad input (2)
     assert "unstable" in res.stderr and "Traceback" not in res.output
-    with h5py.File(tmp_path / "bench_settle.h5") as f:
+    # a run that stopped early keeps its partial file (the final name is for complete runs)
+    with h5py.File(tmp_path / "bench_settle.partial.h5", "r", swmr=True) as f:
         assert not f.attrs["complete"]
         assert f["particles/all/position/value"].shape[0] >= 1
 

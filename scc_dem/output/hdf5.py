@@ -20,17 +20,29 @@ Layout (every quantity in SI units; ``unit`` attributes say which)::
                                array results as datasets
 
 Everything is float64: positions need it (a 1 m floor resolved to 1e-7 of a grain),
-and one dtype everywhere keeps readers and the XDMF description simple. The file is
-flushed after every frame and every observable batch, so an interrupted run leaves a
-readable file whose root attribute ``complete`` is still False. The default
-(oldest-compatible) HDF5 superblock is kept on purpose: newer superblocks mark a file
-that was not closed as "open for writing" and readers then refuse it.
+and one dtype everywhere keeps readers and the XDMF description simple.
+
+Writing is safe against interruptions and can be watched:
+
+- Atomic: the file is written as ``NAME.partial.h5`` and moved onto ``NAME.h5`` only by a
+  normal close, so ``NAME.h5`` is always a finished run. A run closed early keeps the
+  partial file, with ``complete = False`` and ``stopped`` saying why.
+- SWMR (HDF5's single-writer/multiple-reader mode, ``libver="latest"``): while the run goes
+  on, other processes open the partial file with ``h5py.File(path, "r", swmr=True)`` (not
+  "unable to lock file"). Every frame and observable batch is flushed, so a killed process
+  (SIGKILL, power cut) leaves a file holding everything flushed before; since it was never
+  closed it stays marked as open for writing, and is opened with ``swmr=True`` too (as
+  :func:`open_run_file` does) or after ``h5clear -s FILE``. New objects cannot be created in
+  SWMR mode: the writer leaves it for a moment (close, reopen) to add an observable, and for
+  the results and the final attributes.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -38,10 +50,13 @@ from typing import Any
 import h5py
 import numpy as np
 
-from scc_dem.errors import SccDemError
+from scc_dem.errors import SccDemError, StabilityError
 from scc_dem.results import to_jsonable  # the result object's JSON form
 
 SCHEMA_VERSION = 1
+#: The root attribute ``stopped`` until the writer closes the file: a file that says so while
+#: no run writes it was left by a killed process.
+NOT_CLOSED = "not closed: still running, or the process was killed"
 H5MD_VERSION = (1, 1)
 
 #: Time-dependent per-element fields a run may write: name -> (unit, kind).
@@ -130,12 +145,44 @@ def _append(ds: h5py.Dataset, value) -> None:
     ds[n] = value
 
 
+def partial_path(path: str | Path) -> Path:
+    """Where the run file ``path`` is written until it is complete: ``NAME.partial.h5``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix or '.h5'}")
+
+
+def open_run_file(path: str | Path) -> h5py.File:
+    """Open a run file for reading: a closed one, one still being written, or one left by a
+    killed writer (both of those in SWMR mode). A file that is not HDF5 is an SccDemError."""
+    try:
+        return h5py.File(path, "r")
+    except OSError as err:
+        try:
+            return h5py.File(path, "r", swmr=True)
+        except OSError:
+            raise SccDemError(f"{path}: not a readable HDF5 file ({err})") from None
+
+
+def stop_reason(err: BaseException | None) -> str:
+    """What the ``stopped`` attribute says of a run ended by ``err``."""
+    if err is None:
+        return "stopped early"
+    first = (str(err).splitlines() or [""])[0]
+    if isinstance(err, KeyboardInterrupt):
+        return f"interrupted: {first}" if first else "interrupted"
+    if isinstance(err, StabilityError):
+        return first if first.startswith("unstable") else f"unstable: {first}"
+    return f"error: {type(err).__name__}: {first}"
+
+
 class RunWriter:
     """Writes one run's HDF5 file incrementally (layout in the module docstring).
 
     Parameters
     ----------
-    path: the ``.h5`` file; overwritten if it exists; parent folders are created.
+    path: the ``.h5`` file, written as :func:`partial_path` and moved onto ``path`` by
+        ``close(complete=True)`` (``atomic=False``: written in place); an existing file is
+        replaced (callers check first); parent folders are created.
     dimension: 2 (discs in the x–z plane, columns (x, z)) or 3 (columns (x, y, z)).
     n_particles: element count N (fixed for the run, at least 1).
     fields: which of :data:`FIELDS` to write each frame; nothing else is created.
@@ -148,6 +195,7 @@ class RunWriter:
     paste_layer_thickness: δ in m (the same for every element), stored as an attribute,
         so that readers get the outer radius R + δ.
     compression: h5py compression for the frame values (None, "gzip", "lzf").
+    atomic: write under the partial name until a normal close (default True).
     """
 
     def __init__(
@@ -167,6 +215,7 @@ class RunWriter:
         constants: Mapping[str, Any] | None = None,
         paste_layer_thickness: float | None = None,
         compression: str | None = None,
+        atomic: bool = True,
     ):
         if dimension not in (2, 3):
             raise ValueError(f"dimension must be 2 or 3, got {dimension!r}")
@@ -183,15 +232,17 @@ class RunWriter:
             raise ValueError(f"box_lo and box_hi must have {dimension} components")
 
         self.path = Path(path)
+        self.write_path = partial_path(self.path) if atomic else self.path
         self.dimension = int(dimension)
         self.n_particles = int(n_particles)
         self.fields = tuple(fields)
         self.frames_written = 0
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        f = self._file = h5py.File(self.path, "w")
+        f = self._file = h5py.File(self.write_path, "w", libver="latest")
         try:
             f.attrs["complete"] = False
+            f.attrs["stopped"] = NOT_CLOSED
             f.attrs["kind"] = str(kind)
             f.attrs["dimension"] = self.dimension
             f.attrs["n_particles"] = self.n_particles
@@ -221,28 +272,50 @@ class RunWriter:
                 if name in KNOWN_UNITS:
                     ds.attrs["unit"] = KNOWN_UNITS[name]
 
-            self._values: dict[str, h5py.Dataset] = {}
-            self._step = self._time = None
+            step = time_ = None
             for name in self.fields:
                 g = part.create_group(name)
-                if self._step is None:
-                    self._step = _appendable(g, "step", (), np.int64, None)
-                    self._time = _appendable(g, "time", (), np.float64, "s")
+                if step is None:
+                    step = _appendable(g, "step", (), np.int64, None)
+                    time_ = _appendable(g, "time", (), np.float64, "s")
                 else:  # H5MD allows step/time shared between elements through hard links
-                    g["step"] = self._step
-                    g["time"] = self._time
+                    g["step"] = step
+                    g["time"] = time_
                 shape = field_shape(name, self.n_particles, self.dimension)
-                self._values[name] = _appendable(g, "value", shape, np.float64, FIELDS[name][0], compression)
+                _appendable(g, "value", shape, np.float64, FIELDS[name][0], compression)
 
+            f.create_group("observables")
             params = f.create_group("parameters")
             for name, case in (("case_given", case_given), ("case_resolved", case_resolved)):
                 g = params.create_group(name)
                 g.attrs["json"] = _dumps(case)
                 _write_tree(g, to_jsonable(case))
             f.flush()
+            f.swmr_mode = True
         except BaseException:
             f.close()
             raise
+        self._lookup()
+
+    def _lookup(self) -> None:
+        """(Re)take the handles of the frame datasets from the open file."""
+        part = self._file["particles/all"]
+        self._values = {name: part[f"{name}/value"] for name in self.fields}
+        self._step = part[f"{self.fields[0]}/step"] if self.fields else None
+        self._time = part[f"{self.fields[0]}/time"] if self.fields else None
+
+    def _leave_swmr(self) -> h5py.File:
+        """Close and reopen the file outside SWMR mode, to create objects or attributes."""
+        if self._file.swmr_mode:
+            self._file.close()
+            self._file = h5py.File(self.write_path, "a", libver="latest")
+            self._lookup()
+        return self._file
+
+    def _enter_swmr(self) -> None:
+        if not self._file.swmr_mode:
+            self._file.flush()
+            self._file.swmr_mode = True
 
     # ------------------------------------------------------------------ writing
     def _check_open(self) -> None:
@@ -287,16 +360,23 @@ class RunWriter:
         rates. Flushes the file."""
         self._check_open()
         units = dict(units or {})
-        root = self._file.require_group("observables")
+        arrays = {}
         for name, value in values.items():
             if not name or "/" in name:
                 raise ValueError(f"bad observable name {name!r}")
-            arr = np.asarray(np.nan if value is None else value, dtype=np.float64)
-            if name not in root:
+            arrays[name] = np.asarray(np.nan if value is None else value, dtype=np.float64)
+        new = [name for name in arrays if name not in self._file["observables"]]
+        if new:                     # objects cannot be created in SWMR mode
+            root = self._leave_swmr()["observables"]
+            for name in new:
                 g = root.create_group(name)
                 _appendable(g, "step", (), np.int64, None)
                 _appendable(g, "time", (), np.float64, "s")
-                _appendable(g, "value", arr.shape, np.float64, units.get(name, KNOWN_UNITS.get(name)))
+                _appendable(g, "value", arrays[name].shape, np.float64,
+                            units.get(name, KNOWN_UNITS.get(name)))
+            self._enter_swmr()
+        root = self._file["observables"]
+        for name, arr in arrays.items():
             g = root[name]
             if g["value"].shape[1:] != arr.shape:
                 raise ValueError(f"observable {name!r} has shape {arr.shape}, first sample had {g['value'].shape[1:]}")
@@ -314,9 +394,10 @@ class RunWriter:
         self._check_open()
         if "json" in results:
             raise ValueError("'json' is reserved in /results")
-        if "results" in self._file:
-            del self._file["results"]
-        g = self._file.create_group("results")
+        f = self._leave_swmr()      # the run is ending: no need to return to SWMR mode
+        if "results" in f:
+            del f["results"]
+        g = f.create_group("results")
         scalars = {}
         for key, value in results.items():
             key = str(key)
@@ -335,19 +416,26 @@ class RunWriter:
         g.attrs["json"] = _dumps(scalars)
         self._file.flush()
 
-    def close(self, complete: bool = True) -> None:
-        """Mark the file complete (or not) and close it. Closing twice is harmless."""
+    def close(self, complete: bool = True, stopped: str | None = None) -> None:
+        """Mark the file complete (or not) and close it; a complete file is then moved onto
+        ``path``. ``stopped`` says why an incomplete run ended (the root attribute of that
+        name); by default, when called while an exception is being handled, that exception
+        ("interrupted", "unstable: …", "error: …"). Closing twice is harmless."""
         if self._closed:
             return
-        self._file.attrs["complete"] = bool(complete)
-        self._file.close()
+        f = self._leave_swmr()
+        f.attrs["complete"] = bool(complete)
+        f.attrs["stopped"] = "" if complete else (stopped or stop_reason(sys.exc_info()[1]))
+        f.close()
         self._closed = True
+        if complete and self.write_path != self.path:
+            os.replace(self.write_path, self.path)
 
     def __enter__(self) -> RunWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self.close(complete=exc_type is None)
+        self.close(complete=exc_type is None, stopped=None if exc is None else stop_reason(exc))
 
 
 # ---------------------------------------------------------------------- reading
@@ -360,7 +448,7 @@ def read_run(path: str | Path) -> dict[str, Any]:
     """Read a run file written by :class:`RunWriter` (complete or interrupted).
 
     Returns a dict with: ``path``, ``complete`` (bool), ``kind``, ``dimension``,
-    ``n_particles``, ``schema``, ``creator_version``, ``case_given``, ``case_resolved``
+    ``n_particles``, ``stopped`` (why an incomplete run ended; "" when complete), ``schema``, ``creator_version``, ``case_given``, ``case_resolved``
     and ``results`` (dicts; array results as numpy arrays), ``observables``
     (name -> {"step", "time", "value"} arrays), ``fields`` (names of the written
     frame fields), ``frame_steps`` and ``frame_times`` (arrays, one entry per complete
@@ -371,11 +459,7 @@ def read_run(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise SccDemError(f"{path}: no such run file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise SccDemError(f"{path}: not a readable HDF5 file ({err})") from None
-    with f:
+    with open_run_file(path) as f:
         if "h5md" not in f or "sccdem_schema" not in f["h5md"].attrs:
             raise SccDemError(f"{path}: not an sccdem run file (no /h5md sccdem_schema)")
         part = f["particles/all"]
@@ -399,6 +483,7 @@ def read_run(path: str | Path) -> dict[str, Any]:
         info = {
             "path": path,
             "complete": bool(f.attrs.get("complete", False)),
+            "stopped": str(f.attrs.get("stopped", "")),
             "kind": str(f.attrs.get("kind", "")),
             "dimension": int(f.attrs["dimension"]),
             "n_particles": int(f.attrs["n_particles"]),
@@ -421,7 +506,7 @@ def read_run(path: str | Path) -> dict[str, Any]:
         if not -n_frames <= i < n_frames:
             raise IndexError(f"frame {i} out of range: {path} has {n_frames} frames")
         i %= n_frames
-        with h5py.File(path, "r") as g:
+        with open_run_file(path) as g:
             return {k: g[f"particles/all/{k}/value"][i] for k in fields}
 
     info["frame"] = frame

@@ -61,11 +61,8 @@ def write_xdmf(h5_path: str | Path, xdmf_path: str | Path | None = None) -> Path
     h5_path = Path(h5_path)
     xdmf_path = h5_path.with_suffix(".xdmf") if xdmf_path is None else Path(xdmf_path)
     ref = Path(os.path.relpath(h5_path.resolve(), xdmf_path.resolve().parent)).as_posix()
-    try:
-        f = h5py.File(h5_path, "r")
-    except OSError as err:
-        raise SccDemError(f"{h5_path}: not a readable HDF5 file ({err})") from None
-    with f:
+    from scc_dem.output.hdf5 import open_run_file
+    with open_run_file(h5_path) as f:
         part = f.get("particles/all")
         if part is None or "position" not in part:
             raise SccDemError(f"{h5_path}: no position frames, nothing for ParaView to show")
