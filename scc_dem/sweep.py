@@ -262,7 +262,7 @@ def run_variant(case: Case) -> tuple[dict | None, str | None, float]:
     """Run one variant's case: (JSON-ready result, None, wall s) or (None, message, wall s)
     when it stops with an SccDemError. Module-level so that worker processes and Dask
     workers can call it; any other exception (a bug) propagates."""
-    from .output import to_jsonable
+    from .results import to_jsonable
     from .runner import run_case
     t0 = time.perf_counter()
     try:

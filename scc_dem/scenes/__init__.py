@@ -34,5 +34,3 @@ def run_scene(case, log=None, progress=None) -> dict:
     ``runner.run_case`` adds those)."""
     return scene(case.test.kind).run(case, log=log, progress=progress)
 
-
-scene_module = scene  # old name, until runner.py (edited by others now) is switched over

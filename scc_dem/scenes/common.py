@@ -120,5 +120,3 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
                       max_overlap_fraction=sim_spec.max_overlap_fraction,
                       threads=sim_spec.threads)
 
-
-from .recording import output_paths  # noqa: E402,F401  old place, until runner.py (edited by others now) imports it from recording
