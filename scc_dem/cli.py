@@ -27,7 +27,7 @@ from . import __version__
 from .case import Case, KEYS, case_from_dict, load_case, parse_override
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
 from .mix import MixResult
-from .output.hdf5 import to_jsonable  # one JSON conversion for files and stdout
+from .results import to_jsonable  # one JSON conversion for files and stdout
 
 app = typer.Typer(
     name="sccdem",
