@@ -469,7 +469,7 @@ def _rel(st: dict) -> str:
         return "—"
     text = f"{100 * st['rel_error']:+.2f} %"
     if st["within_scatter"] is True:
-        text += " ≤σ"
+        text += " ≤2σ"
     return text
 
 
@@ -580,8 +580,8 @@ def study_command(
                 cells += [_pm(r.stats[h]["mean"], r.stats[h]["std"]), _rel(r.stats[h])]
             table.append(cells)
         print_table(table, columns, f"study — {plan.sweep.source}")
-        typer.echo(study.reference["note"] + "; ≤σ: the error is within the seed scatter "
-                   "(docs/accuracy.md)")
+        typer.echo(study.reference["note"] + "; ≤2σ: the error is within twice its seed "
+                   "noise σ_e, i.e. the seed scatter (docs/accuracy.md)")
     if not quiet:
         for path in written:
             typer.echo(f"study: wrote {path}", err=True)

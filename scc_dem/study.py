@@ -15,7 +15,7 @@ has the method; the steps, each a function:
 3. :func:`summarise` groups the runs by setting: mean and seed standard deviation of each
    headline result, mean wall time and particle-steps, and the error against the
    reference, with its noise σ_e = √(σ²/n + σ_ref²/n_ref) (the standard error of the
-   difference of two means over seeds); ``|error| ≤ σ_e`` is flagged "within scatter".
+   difference of two means over seeds); ``|error| ≤ 2σ_e`` is flagged "within scatter".
 4. :func:`write_csv`, :func:`write_json`, :func:`plot_error_vs_cost` write the report.
 
 Richardson extrapolation (:func:`richardson`): the model Q(h) = Q* + C·h^p, its order p
@@ -43,6 +43,9 @@ HEADLINES = {
     "vfunnel": ("flow_time_s",),
     "settle": ("mean_height_m",),
 }
+#: an error within this many σ_e of zero reads as seed scatter (2: about 95 % of the
+#: differences two settings with the same true mean show by chance)
+SCATTER_FACTOR = 2.0
 #: ladder keys whose largest value is the finest (the others: the smallest)
 FINER_IS_LARGER = frozenset({"simulation.dimension"})
 #: where Richardson extrapolates to, unless told (0 otherwise: h → 0)
@@ -315,7 +318,7 @@ def summarise(plan: StudyPlan, outcomes: Sequence[sw.Outcome]) -> Study:
             if st["std"] is not None and var is not None:
                 own = 0.0 if (row.finest and reference["kind"] == "finest") else st["std"] ** 2 / st["n"]
                 st["noise"] = math.sqrt(own + var)
-                st["within_scatter"] = abs(err) <= st["noise"]
+                st["within_scatter"] = abs(err) <= SCATTER_FACTOR * st["noise"]
     return Study(plan, rows, reference, list(outcomes))
 
 
@@ -361,6 +364,8 @@ def _reference(plan: StudyPlan, rows: list[SettingRow]) -> dict:
             if fit is None:
                 values[gk][name] = {"value": None, "variance": None}
                 entry["fit"] = None
+                if not pts:
+                    continue                    # not measured (t500 in 2D): nothing to say
                 notes.append(f"{name}{' ' + str(other) if other else ''}: no Richardson "
                              f"extrapolation (fewer than three levels ran, or the differences "
                              f"change sign: not in the asymptotic range)")
@@ -452,32 +457,45 @@ def setting_label(values: dict[str, Any]) -> str:
 
 def plot_error_vs_cost(study: Study, path: str | Path) -> Path | None:
     """|relative error| of each headline against the mean wall time per run, log–log, one
-    series per headline, each point labelled with its setting; the relative seed scatter
-    (the noise of the error) as an error bar. None when no error could be computed."""
-    pts = {name: [(r.wall_time_s, abs(r.stats[name]["rel_error"]),
-                   (r.stats[name]["noise"] or 0.0) / abs(r.stats[name]["mean"] - r.stats[name]["error"])
-                   if r.stats[name]["noise"] is not None else 0.0, setting_label(r.values))
-                  for r in study.rows
-                  if r.wall_time_s and r.stats[name]["rel_error"] not in (None, 0.0)]
-           for name in study.plan.headlines}
-    if not any(pts.values()):
+    series per headline (points labelled with their setting), and dashed beside it the
+    relative seed noise 2σ_e: a point below its dashed line is within the seed scatter. The
+    finest setting's wall time is a dotted vertical line. None when no error is known."""
+    series = {}
+    for name in study.plan.headlines:
+        pts = []
+        for r in study.rows:
+            s = r.stats[name]
+            if not r.wall_time_s or s["rel_error"] in (None, 0.0):
+                continue
+            ref = abs(s["mean"] - s["error"])
+            noise = SCATTER_FACTOR * s["noise"] / ref if s["noise"] is not None and ref else None
+            pts.append((r.wall_time_s, abs(s["rel_error"]), noise, setting_label(r.values)))
+        if pts:
+            series[name] = sorted(pts)
+    if not series:
         return None
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for name, series in pts.items():
-        if not series:
-            continue
-        series.sort()
-        x = [s[0] for s in series]
-        y = [s[1] for s in series]
-        err = [min(s[2], 0.999 * s[1]) for s in series]      # keep log axes positive
-        ax.errorbar(x, y, yerr=[err, [s[2] for s in series]], marker="o", capsize=3,
-                    label=name)
-        for s in series:
-            ax.annotate(s[3], (s[0], s[1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    labelled = set()
+    for name, pts in series.items():
+        x = [q[0] for q in pts]
+        line, = ax.plot(x, [q[1] for q in pts], marker="o", label=name)
+        noisy = [(q[0], q[2]) for q in pts if q[2]]
+        if noisy:
+            ax.plot([q[0] for q in noisy], [q[1] for q in noisy], ls="--", marker="v",
+                    mfc="none", color=line.get_color(), alpha=0.7,
+                    label=f"{name}: 2σ_e (seed scatter)")
+        for q in pts:
+            if q[3] not in labelled:
+                labelled.add(q[3])
+                ax.annotate(q[3], (q[0], q[1]), fontsize=7, xytext=(3, 3),
+                            textcoords="offset points")
+    finest = [r.wall_time_s for r in study.rows if r.finest and r.wall_time_s]
+    if finest:
+        ax.axvline(finest[0], ls=":", color="grey", label="finest setting's wall time")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall time per run (s)")
@@ -487,7 +505,7 @@ def plot_error_vs_cost(study: Study, path: str | Path) -> Path | None:
                  f"({len(study.plan.seeds)} seed{'s' if len(study.plan.seeds) > 1 else ''})",
                  fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
