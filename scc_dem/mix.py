@@ -19,36 +19,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, Sequence
 
 import numpy as np
 
 from .errors import CaseError
 
-
-class MixInput(Protocol):
-    """What ``characterize`` reads of a mix (``case.MixSpec`` is one; so is any object with
-    these attributes, in the case file's units)."""
-
-    aggregate_min_diameter_mm: float
-    aggregate_max_diameter_mm: float
-    grading: str
-    class_diameters_mm: Sequence[float] | None
-    class_volume_fractions: Sequence[float] | None
-    specific_density_g_cm3: float
-    bulk_density_g_cm3: float
-    aggregate_volume_fraction: float
-    paste_volume_fraction: float
-    air_volume_fraction: float
-    grading_bins: int
-
-
-class PasteInput(Protocol):
-    """What ``characterize`` reads of a paste (``case.PasteSpec``): its density, or a recipe
-    of components with ``volume_fraction`` and ``density_g_cm3``."""
-
-    density_g_cm3: float | None
-    recipe: Sequence
 
 GRADINGS = ("volume-uniform", "number-uniform", "classes")
 GRADING_MEANING = {
@@ -239,10 +214,14 @@ def _read_only(a) -> np.ndarray:
     return a
 
 
-def characterize(mix: MixInput, paste: PasteInput) -> MixResult:
+def characterize(mix, paste) -> MixResult:
     """The excess-paste characterization of ``mix`` with ``paste`` (PHYSICS §1).
 
-    Raises CaseError when there is no excess paste (V_pex ≤ 0: the mixture cannot flow).
+    ``mix`` and ``paste``: a ``case.MixSpec`` and ``case.PasteSpec``, or any objects with
+    their attributes (the case file's keys and units; ``paste.recipe`` of components with
+    ``volume_fraction`` and ``density_g_cm3``) — read by name, so this module needs nothing
+    from the case package. Raises CaseError when there is no excess paste (V_pex ≤ 0: the
+    mixture cannot flow).
     Inputs are assumed validated (the case package does that, with file and key in each
     message).
     """

@@ -62,8 +62,8 @@ def kind_keys(kind: str, *keys: Key) -> tuple[Key, ...]:
 
 
 class Spec:
-    """Base of the typed, frozen object a section becomes: the field names are the keys.
-    A subclass sets ``KEYS``, its key table (name → Key), after it is defined."""
+    """Base of the typed, frozen object a section becomes: the field names are the keys
+    (``spec_class`` makes one from a key table and sets ``KEYS``, name → Key)."""
 
     KEYS: ClassVar[dict[str, Key]] = {}
 
@@ -90,6 +90,33 @@ class Spec:
 def key_table(keys) -> dict[str, Key]:
     """name → Key of one section's (or one test kind's) keys, in order."""
     return {k.name: k for k in keys}
+
+
+_FIELD_TYPES = {"float": float, "int": int, "bool": bool, "str": str,
+                "list[float]": tuple[float, ...], "list[str]": tuple[str, ...], "table": tuple}
+
+
+def spec_class(name: str, keys, doc: str, module: str, base: type = Spec,
+               leading: tuple = ()) -> type:
+    """The frozen dataclass a section (or a test kind's [test]) becomes: one field per key,
+    in the table's order, after the ``leading`` (name, type) fields (``kind`` for [test]).
+    The key table is the only list of the names, so a new key is one ``Key`` line.
+    ``module``: the defining module's ``__name__`` (pickling finds the class there)."""
+    fields = list(leading) + [(k.name, _FIELD_TYPES[k.type] | None if k.default is None
+                               else _FIELD_TYPES[k.type]) for k in keys]
+    cls = dataclasses.make_dataclass(name, fields, bases=(base,), frozen=True,
+                                     namespace={"__doc__": doc})
+    cls.__module__ = module
+    cls.KEYS = key_table(keys)
+    return cls
+
+
+def test_spec(name: str, keys, doc: str, module: str) -> type:
+    """``spec_class`` for one test kind's [test]: the field ``kind`` first, then its keys."""
+    return spec_class(name, keys, doc, module, leading=(("kind", str),))
+
+
+test_spec.__test__ = False  # not a pytest test
 
 
 class Checker:

@@ -1,9 +1,9 @@
 """The core sections of a case file — [mix], [paste], [simulation], [output] — and the
 ``kind`` key of [test]: their key tables and the typed specs they become.
 
-**A new key of one of these sections goes here**: one ``Key`` in the section's table and a
-field of the same name, in the same place, in its spec class (a test checks they match);
-``python -m scc_dem.case > docs/case-files.md`` then documents it. A key of one test kind
+**A new key of one of these sections goes here**: one ``Key`` in the section's table (the
+spec class is made from the table, ``schema.spec_class``); ``python -m scc_dem.case >
+docs/case-files.md`` then documents it. A key of one test kind
 goes in that scene's ``scenes/<kind>/keys.py`` instead. Cross-key checks: ``checks.py``.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from .. import mix as mixcalc
 from .schema import (ANGLE, AT_LEAST_ONE, FRACTION, NAME, NON_EMPTY, NON_NEGATIVE,
-                     OPEN_FRACTION, POSITIVE, UNIT_FRACTION, Check, Key, Spec, key_table)
+                     OPEN_FRACTION, POSITIVE, UNIT_FRACTION, Check, Key, Spec, spec_class)
 
 DEFAULT_RECIPE = {  # the paper's Table 2; the 0.008 remainder taken as superplasticizer
     "cement": {"volume_fraction": 0.365, "density_g_cm3": 3.15},
@@ -202,43 +202,13 @@ SECTION_DOCS = {
 
 
 @dataclass(frozen=True)
-class MixSpec(Spec):
-    """[mix]; the field names are the keys (docs/case-files.md)."""
-
-    aggregate_min_diameter_mm: float
-    aggregate_max_diameter_mm: float
-    grading: str
-    class_diameters_mm: tuple[float, ...] | None
-    class_volume_fractions: tuple[float, ...] | None
-    specific_density_g_cm3: float
-    bulk_density_g_cm3: float
-    aggregate_volume_fraction: float
-    paste_volume_fraction: float
-    air_volume_fraction: float
-    grading_bins: int
-
-
-@dataclass(frozen=True)
 class PasteComponent:
     name: str
     volume_fraction: float
     density_g_cm3: float
 
 
-@dataclass(frozen=True)
-class PasteSpec(Spec):
-    """[paste]; ``recipe`` as a tuple of components; density_g_cm3 None = from the recipe."""
-
-    characteristic_stress_pa: float
-    density_g_cm3: float | None
-    recipe: tuple[PasteComponent, ...]
-    bond_alpha_0: float
-    bond_alpha_1: float
-    yield_alpha: float
-    bridge_contact_angle_deg: float
-    plastic_viscosity_pa_s: float | None
-    cohesion_ramp_fraction: float
-
+class _PasteSpec(Spec):
     def as_dict(self) -> dict:
         out = super().as_dict()
         out["recipe"] = {c.name: {"volume_fraction": c.volume_fraction,
@@ -246,51 +216,14 @@ class PasteSpec(Spec):
         return out
 
 
-@dataclass(frozen=True)
-class SimulationSpec(Spec):
-    """[simulation]; friction_wall and (2D) out_of_plane_thickness_mm resolved;
-    time_step_s and grain_stiffness_n_m None = automatic (the engine decides)."""
-
-    dimension: int
-    contact_law: str
-    coarse_grain: float
-    seed: int
-    gravity_m_s2: float
-    time_step_s: float | None
-    time_step_safety: float
-    force_time_step: bool
-    grain_stiffness_n_m: float | None
-    overlap_target_fraction: float
-    restitution: float
-    tangential_stiffness_ratio: float
-    friction_core: float
-    friction_paste: float
-    friction_wall: float
-    rolling_friction: float
-    out_of_plane_thickness_mm: float | None
-    neighbor_skin_fraction: float
-    max_overlap_fraction: float
-    threads: int
-    hooke_normal_stiffness_n_m: float
-    hooke_friction: float
-    hooke_restitution: float
-
-
-@dataclass(frozen=True)
-class OutputSpec(Spec):
-    """[output]; ``name`` resolved (the case file's stem when not given)."""
-
-    directory: str
-    name: str
-    frame_interval_s: float
-    fields: tuple[str, ...]
-    observable_interval_s: float
-    plots: bool
-    snapshot_times_s: tuple[float, ...]
-    json_file: bool
-
-
-MixSpec.KEYS = key_table(MIX_KEYS)
-PasteSpec.KEYS = key_table(PASTE_KEYS)
-SimulationSpec.KEYS = key_table(SIMULATION_KEYS)
-OutputSpec.KEYS = key_table(OUTPUT_KEYS)
+MixSpec = spec_class("MixSpec", MIX_KEYS, "[mix]; the field names are the keys "
+                     "(docs/case-files.md).", __name__)
+PasteSpec = spec_class("PasteSpec", PASTE_KEYS, "[paste]; ``recipe`` as a tuple of "
+                       "PasteComponent; density_g_cm3 None = from the recipe.", __name__,
+                       base=_PasteSpec)
+SimulationSpec = spec_class(
+    "SimulationSpec", SIMULATION_KEYS, "[simulation]; friction_wall and (2D) "
+    "out_of_plane_thickness_mm resolved; time_step_s and grain_stiffness_n_m None = automatic "
+    "(the engine decides).", __name__)
+OutputSpec = spec_class("OutputSpec", OUTPUT_KEYS, "[output]; ``name`` resolved (the case "
+                        "file's stem when not given).", __name__)

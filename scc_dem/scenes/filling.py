@@ -78,6 +78,15 @@ def lattice_fill(inside: Callable[[np.ndarray], np.ndarray], lo, hi, elements: E
     return sites + jitter
 
 
+def fill_scene(case, geom, fill):
+    """A scene's start: ``fill(case, geom, rng)`` → (elements, positions, top) with the random
+    generator seeded by ``simulation.seed``, and the container's walls up to ``top`` (the
+    hopper among them when the fill needed one). Returns (elements, positions, top, walls)."""
+    rng = np.random.default_rng(case.simulation.seed)
+    elements, positions, top = fill(case, geom, rng)
+    return elements, positions, top, geom.walls(top)
+
+
 def site_volume(a: float, dimension: int, lattice: str) -> float:
     """Volume (3D, m³) or area (2D, m²) per site of a lattice of spacing ``a``."""
     if lattice == "cubic":

@@ -2,9 +2,7 @@
 the spec they become and the check across them."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from ...case.schema import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Checker, Key, Spec, key_table, kind_keys
+from ...case.schema import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Checker, Key, kind_keys, test_spec
 
 KIND = "settle"
 
@@ -34,25 +32,9 @@ KEYS = kind_keys(
 )
 
 
-@dataclass(frozen=True)
-class SettleTest(Spec):
-    """[test] of kind "settle": the peer benchmark's lattice, grains, box and step count."""
-
-    kind: str
-    lattice_nx: int
-    lattice_ny: int
-    lattice_nz: int
-    lattice_spacing_mm: float
-    grain_diameter_mm: float
-    grain_density_kg_m3: float
-    jitter_mm: float
-    jitter_seed: int
-    first_layer_height_mm: float
-    box_size_mm: float
-    steps: int
-
-
-SettleTest.KEYS = key_table(KEYS)
+SettleTest = test_spec(
+    "SettleTest", KEYS,
+    "[test] of kind 'settle': the peer benchmark's lattice, grains, box and step count.", __name__)
 
 
 def check(t: dict, c: Checker) -> None:

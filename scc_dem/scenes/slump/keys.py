@@ -2,10 +2,8 @@
 run; the spec they become and the check across them."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from ...case.consistency import check_frame_interval, check_opening
-from ...case.schema import NON_NEGATIVE, POSITIVE, Checker, Key, Spec, key_table, kind_keys
+from ...case.schema import NON_NEGATIVE, POSITIVE, Checker, Key, kind_keys, test_spec
 
 KIND = "slump"
 
@@ -33,23 +31,9 @@ KEYS = kind_keys(
 )
 
 
-@dataclass(frozen=True)
-class SlumpTest(Spec):
-    """[test] of kind "slump": the Abrams cone, its lift and the end of the flow."""
-
-    kind: str
-    cone_bottom_diameter_mm: float
-    cone_top_diameter_mm: float
-    cone_height_mm: float
-    lift_time_s: float
-    base_plate_size_mm: float
-    fill_settle_time_s: float
-    flow_ceased_speed_mm_s: float
-    flow_ceased_hold_s: float
-    max_time_s: float
-
-
-SlumpTest.KEYS = key_table(KEYS)
+SlumpTest = test_spec(
+    "SlumpTest", KEYS,
+    "[test] of kind 'slump': the Abrams cone, its lift and the end of the flow.", __name__)
 
 
 def check(t: dict, c: Checker) -> None:

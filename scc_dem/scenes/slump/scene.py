@@ -15,6 +15,7 @@ import numpy as np
 from ...case import Case
 from ...results import base_results
 from ..common import make_simulation
+from ..filling import fill_scene
 from ..recording import Recorder
 from .geometry import ConeGeometry, fill, settled_height_estimate
 from .measurements import final_measurements, observables, t500
@@ -33,10 +34,8 @@ def run(case: Case, log=None, progress=None) -> dict:
     """Run the slump-flow scene; returns the result object (DESIGN.md keys)."""
     test, dim = case.test, case.simulation.dimension
     seed = case.simulation.seed
-    rng = np.random.default_rng(seed)
     geom = ConeGeometry(case)
-    elements, pos, hopper_top = fill(case, geom, rng)
-    walls = geom.walls(hopper_top)
+    elements, pos, hopper_top, walls = fill_scene(case, geom, fill)
     has_hopper = "hopper" in walls.names
     sample_height = settled_height_estimate(geom, elements)
     sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)

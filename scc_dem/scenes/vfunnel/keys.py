@@ -2,10 +2,8 @@
 end of the discharge; the spec they become, the check across them, the fill height's default."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from ...case.consistency import check_frame_interval, check_opening
-from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Checker, Key, Spec, key_table, kind_keys
+from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Checker, Key, kind_keys, test_spec
 
 KIND = "vfunnel"
 
@@ -41,25 +39,10 @@ KEYS = kind_keys(
 )
 
 
-@dataclass(frozen=True)
-class VFunnelTest(Spec):
-    """[test] of kind "vfunnel"; ``fill_height_mm`` resolved (the whole funnel when not given)."""
-
-    kind: str
-    top_width_mm: float
-    outlet_width_mm: float
-    taper_height_mm: float
-    outlet_height_mm: float
-    depth_mm: float
-    fill_height_mm: float
-    rest_time_s: float
-    gate_opens: bool
-    empty_mass_fraction: float
-    blocked_after_s: float
-    max_time_s: float
-
-
-VFunnelTest.KEYS = key_table(KEYS)
+VFunnelTest = test_spec(
+    "VFunnelTest", KEYS,
+    "[test] of kind 'vfunnel'; ``fill_height_mm`` resolved (the whole funnel when not "
+    "given).", __name__)
 
 
 def check(t: dict, c: Checker) -> None:

@@ -20,6 +20,7 @@ from ...case import Case
 from ...errors import SccDemError
 from ...results import base_results
 from ..common import make_simulation, scale
+from ..filling import fill_scene
 from .geometry import FunnelGeometry, fill
 from .measurements import beverloo_rate, outlet_clear, steady_discharge_rate, vf_class, verdict
 from .recording import FunnelRecorder
@@ -44,10 +45,8 @@ def run(case: Case, log=None, progress=None) -> dict:
         raise SccDemError(f"test.max_time_s: {test.max_time_s:g} s ends the run before the gate "
                           f"opens at rest_time_s = {test.rest_time_s:g} s (expected more)")
     seed = case.simulation.seed
-    rng = np.random.default_rng(seed)
     geom = FunnelGeometry(case)
-    elements, pos, hopper_top = fill(case, geom, rng)
-    walls = geom.walls(hopper_top)
+    elements, pos, hopper_top, walls = fill_scene(case, geom, fill)
     has_hopper = "hopper" in walls.names
     sample_height = max(geom.fill_height, float(np.max(pos[:, -1] + elements.outer_radius)))
     sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)
