@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from scc_dem import sweep as sw
+from scc_dem.sweep import run as sweep_run
 from scc_dem.cli import app
 from scc_dem.errors import CaseError, SccDemError
 
@@ -291,7 +292,7 @@ def test_a_dead_worker_fails_its_variants_only(monkeypatch, tmp_path):
         def shutdown(self, wait=True, cancel_futures=False):
             pass
 
-    monkeypatch.setattr(sw, "ProcessPoolExecutor", DyingPool)
+    monkeypatch.setattr(sweep_run, "ProcessPoolExecutor", DyingPool)
     plan = sw.plan_sweep(SETTLE, tiny_sets(tmp_path, "test.steps=20,40,60"))
     outcomes = sw.run_variants(plan.variants, jobs=2)
     assert [o.ok for o in outcomes] == [True, False, False]
