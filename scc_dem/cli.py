@@ -299,6 +299,7 @@ def run_command(
     quiet: QuietOption = False,
     plot: Annotated[Optional[bool], typer.Option("--plot/--no-plot", help="Draw the plots after the run (default: the case's output.plots).")] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing run file of the same name (else: exit code 2, nothing written).")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted or killed run from its last checkpoint (NAME.checkpoint.h5), to the result the uninterrupted run reaches.")] = False,
 ):
     """Run a case (slump flow, V-funnel, or the settle benchmark) and print its result.
 
@@ -306,20 +307,30 @@ def run_command(
     complete. Exit codes: 0 done; 2 bad input, or NAME.h5 exists without --overwrite;
     3 stopped by a stability guard; 130 interrupted (Ctrl-C or SIGTERM stop at the end of
     the current chunk of steps; a second Ctrl-C at once). A stopped run leaves its
-    NAME.partial.h5, readable, with the attribute `stopped` saying why.
+    NAME.partial.h5, readable, with the attribute `stopped` saying why, and a checkpoint
+    NAME.checkpoint.h5 (output.checkpoint_interval_s, output.checkpoint_wall_interval_s,
+    and on Ctrl-C): the same command with --resume continues it.
     """
+    from .output.checkpoint import checkpoint_path
     from .output.hdf5 import partial_path
     from .runner import output_paths, run_case
+    if resume and overwrite:
+        raise SccDemError("--resume and --overwrite exclude each other: --resume continues "
+                          "the interrupted run, --overwrite starts it again")
     c = load_case_or_exit(case, set_)
     try:
-        result = run_case(c, quiet=quiet or json_, plots=plot, overwrite=overwrite)
+        result = run_case(c, quiet=quiet or json_, plots=plot, overwrite=overwrite,
+                          resume=resume)
     except KeyboardInterrupt as err:
-        partial = partial_path(output_paths(c)["h5"])
+        h5 = output_paths(c)["h5"]
         when = f" ({err})" if str(err) else ""
-        again = shlex.join(["sccdem", "run", str(case)]
-                           + [a for s in set_ for a in ("--set", s)])
-        typer.echo(f"{c.source}: interrupted{when}; what was written so far is in {partial} "
-                   f"(readable, complete = False). To start over: {again}", err=True)
+        again = ["sccdem", "run", str(case)] + [a for s in set_ for a in ("--set", s)]
+        if checkpoint_path(h5).exists():
+            todo = f"To continue: {shlex.join(again + ['--resume'])}"
+        else:
+            todo = f"No checkpoint yet; to start over: {shlex.join(again)}"
+        typer.echo(f"{c.source}: interrupted{when}; what was written so far is in "
+                   f"{partial_path(h5)} (readable, complete = False). {todo}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     if json_:
         print_json(result)

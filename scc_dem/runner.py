@@ -10,13 +10,17 @@ import os
 import signal
 import threading
 from contextlib import contextmanager
+from pathlib import Path
 
 from . import _numba_cache
 from .case import Case
 from .errors import RunInterrupted, SccDemError
+from .output.checkpoint import checkpoint_path
+from .output.hdf5 import partial_path
 from .progress import RunProgress
 from .results import to_jsonable
 from .scenes import scene as find_scene
+from .scenes.checkpointing import RESUME
 from .scenes.recording import output_paths
 
 
@@ -58,14 +62,42 @@ def check_output_free(case: Case, overwrite: bool) -> None:
                           f"--set output.name=OTHER writes beside it")
 
 
+def resume_files(case: Case) -> tuple[Path, Path]:
+    """(checkpoint, run file to copy the frames from) of an interrupted run of ``case``;
+    SccDemError when there is nothing to resume. The partial run file is moved aside to
+    ``NAME.resumed-from.h5`` (kept there until the resumed run has copied it, so a resume
+    killed while copying can be resumed again)."""
+    h5 = output_paths(case)["h5"]
+    ck, partial = checkpoint_path(h5), partial_path(h5)
+    source = h5.with_name(f"{h5.stem}.resumed-from{h5.suffix}")
+    if h5.exists():
+        raise SccDemError(f"{h5}: the run is complete, nothing to resume (--overwrite "
+                          f"without --resume runs it again)")
+    if not ck.exists():
+        raise SccDemError(f"{ck}: no checkpoint to resume from (a checkpoint is written every "
+                          f"output.checkpoint_wall_interval_s and when a run is interrupted); "
+                          f"run without --resume to start over")
+    if not source.exists():
+        if not partial.exists():
+            raise SccDemError(f"{partial}: no partial run file beside the checkpoint; run "
+                              f"without --resume to start over")
+        os.replace(partial, source)
+    return ck, source
+
+
 def run_case(case: Case, quiet: bool = False, plots: bool | None = None,
-             overwrite: bool = True) -> dict:
+             overwrite: bool = True, resume: bool = False) -> dict:
     """Run ``case`` and return its result object; writes the HDF5 run file, the XDMF file and
     (when ``output.json_file``) the JSON result beside it. Progress and log lines go to stderr
     unless ``quiet``. ``overwrite=False``: an existing run file is an SccDemError, raised
     before anything is written (``sccdem run`` without --overwrite). SIGINT/SIGTERM stop the
-    run at a safe point: ``RunInterrupted``, the run file left as ``NAME.partial.h5``."""
-    check_output_free(case, overwrite)
+    run at a safe point: ``RunInterrupted``, the run file left as ``NAME.partial.h5``, with a
+    checkpoint ``NAME.checkpoint.h5``. ``resume=True`` continues from that checkpoint
+    (``scenes.checkpointing``) to the result the uninterrupted run would have reached."""
+    if resume:
+        resume_token = RESUME.set(resume_files(case))
+    else:
+        check_output_free(case, overwrite)
     scene = find_scene(case.test.kind)
     end = max(scene.end_time(case), 1e-9)
     with RunProgress(end, f"{case.test.kind} {case.output.name}", quiet=quiet) as bar, \
@@ -78,8 +110,15 @@ def run_case(case: Case, quiet: bool = False, plots: bool | None = None,
             bar.update(sim.time, sim.step)
             if stop:
                 raise RunInterrupted(f"{stop[0]} at step {sim.step} (t = {sim.time:.4g} s)")
-        result = scene.run(case, log=bar.log, progress=progress)
+        try:
+            result = scene.run(case, log=bar.log, progress=progress)
+        finally:
+            if resume:
+                RESUME.reset(resume_token)
     paths = output_paths(case)
+    checkpoint_path(paths["h5"]).unlink(missing_ok=True)      # complete: nothing to resume
+    if resume:
+        paths["h5"].with_name(f"{paths['h5'].stem}.resumed-from.h5").unlink(missing_ok=True)
     if case.output.json_file:
         tmp = paths["json"].with_suffix(".json.tmp")
         tmp.write_text(json.dumps(to_jsonable(result), indent=2) + "\n")

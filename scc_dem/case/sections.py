@@ -186,6 +186,12 @@ OUTPUT_KEYS: tuple[Key, ...] = (
         "extra frames at these simulated times", NON_NEGATIVE),
     Key("output", "json_file", "bool", True, "",
         "also write the result object as NAME.json next to the HDF5 file"),
+    Key("output", "checkpoint_interval_s", "float", 0.0, "s",
+        "simulated time between checkpoints (NAME.checkpoint.h5, for `sccdem run --resume`); "
+        "0 = by wall-clock time only", NON_NEGATIVE),
+    Key("output", "checkpoint_wall_interval_s", "float", 300.0, "s",
+        "wall-clock time between checkpoints (also written when the run is interrupted); "
+        "0 = none by wall-clock time", NON_NEGATIVE),
 )
 
 SECTION_DOCS = {

@@ -18,6 +18,7 @@ from ..walls import WallSet, wall_distance
 from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, compute_forces
 from .integrate import advance, all_finite
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
+from .operations import Operation
 from .state import State
 from .timestep import TimeStep
 
@@ -112,6 +113,7 @@ class Simulation:
         self.rebuilds = 0
         self._schedule: list = []
         self._events_fired = 0
+        self.operations: list[Operation] = []
         self._observers: list = []
         self._stop_reason = None
         self._status = np.zeros(4, np.int64)
@@ -236,6 +238,7 @@ class Simulation:
         """Run ``action(sim)`` when the simulated time reaches ``at_time`` (s)."""
         self._schedule.append((float(at_time), label, action))
         self._schedule.sort(key=lambda e: e[0])
+        self._note_operation(action)
 
     def attach(self, observer: Callable[[Snapshot], None], every_s: float | None = None,
                every_steps: int | None = None) -> None:
@@ -243,6 +246,14 @@ class Simulation:
         if every_steps is None:
             every_steps = max(1, int(round((every_s or self.dt) / self.dt)))
         self._observers.append({"fn": observer, "every": int(every_steps), "last": None})
+        self._note_operation(observer)
+
+    def _note_operation(self, fn) -> None:
+        """Keep, in attach order, the operations (``engine.operations``) whose methods were
+        scheduled or attached: ``operations`` is what a checkpoint saves of the scene."""
+        owner = getattr(fn, "__self__", None)
+        if isinstance(owner, Operation) and not any(op is owner for op in self.operations):
+            self.operations.append(owner)
 
     def request_stop(self, reason: str) -> None:
         self._stop_reason = reason

@@ -3,7 +3,6 @@ HDF5 writer to a simulation (frames, observables, results; an interrupted run le
 readable file)."""
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Callable
 
@@ -72,13 +71,28 @@ class Recorder:
     def abort(self) -> None:
         self.writer.close(complete=False)
 
+    def checkpoint_arrays(self) -> dict:
+        """The recorder's own arrays a checkpoint keeps (name → array); none here."""
+        return {}
+
+    def load_checkpoint_arrays(self, arrays: dict) -> None:
+        """Take back what ``checkpoint_arrays`` gave."""
+
     def run(self, sim: Simulation, progress=None, **until):
-        """``sim.run(**until)``; on any exception (instability, Ctrl-C) the run file is closed
-        as incomplete — readable — before the exception goes on. Returns (status, wall s)."""
-        t0 = time.perf_counter()
+        """``sim.run(**until)`` with checkpoints (``checkpointing``), resumed from one when
+        ``sccdem run --resume`` asked for it; on any exception (instability, Ctrl-C) the run
+        file is closed as incomplete — readable — before the exception goes on. Returns
+        (status, wall s; the runs before a resume included)."""
+        from .checkpointing import RESUME, Checkpointer
+        ck = Checkpointer(self, sim)
         try:
-            status = sim.run(progress=progress, **until)
+            resume = RESUME.get()
+            if resume is not None:
+                ck.resume(*resume)
+                if "steps" in until:          # steps counts from the start of the run
+                    until = dict(until, steps=max(0, until["steps"] - sim.step))
+            status = sim.run(progress=ck.wrap(progress), **until)
         except BaseException:
             self.abort()
             raise
-        return status, time.perf_counter() - t0
+        return status, ck.wall_time()

@@ -26,6 +26,13 @@ class FunnelRecorder(Recorder):
             arrays[f] = self._last[f]
         self.writer.write_frame(snap.step, snap.time, arrays)
 
+    def checkpoint_arrays(self) -> dict:
+        return {"ids": self.ids, **{f"last/{k}": v for k, v in self._last.items()}}
+
+    def load_checkpoint_arrays(self, arrays: dict) -> None:
+        self.ids = np.asarray(arrays["ids"], np.int64)
+        self._last = {k[5:]: np.array(v) for k, v in arrays.items() if k.startswith("last/")}
+
     def remove(self, sim, keep: np.ndarray) -> int:
         """Take the elements where ``keep`` is False out of ``sim``; later frames show them
         where they are now, with zero velocity (and force)."""
