@@ -4,7 +4,9 @@ Inside the kernels every vector is three scalars (x, y, z); a 2D state stores (x
 rotation about y, mapped to y = 0 where the arrays are read and written — so 2D allocates no
 third axis and the contact mechanics are written once. The reads and writes are spelled out
 in the loops rather than put behind helpers: a jitted helper taking an array, called in the
-inner loop, costs reference counting (measured ~20 % of the pair loop here).
+inner loop, costs reference counting (measured ~20 % of the pair loop here). That is why
+this module is longer than the ~400 lines the others keep to: the pair and wall loops stay
+one flat Numba kernel for speed, and their 2D/3D and per-law branches look alike on purpose.
 
 Per-pair history lives in arrays aligned with the half list (``hist_t`` tangential spring,
 ``hist_r`` rolling spring, ``hist_b`` bridge state), per-wall history in (N, W, ·) arrays.
