@@ -42,9 +42,13 @@ def kind_key() -> Key:
     return dataclasses.replace(TEST_KIND_KEY, choices=test_kinds())
 
 
-@cache
 def test_section(kind: str) -> Section:
     """[test] for one kind: ``kind`` and the scene's own keys, its spec, check and resolve."""
+    return _test_section(kind, tuple(scenes.SCENES.items()))
+
+
+@cache
+def _test_section(kind: str, registry) -> Section:
     sc = scenes.scene(kind)
     return Section("test", SECTION_DOCS["test"], (kind_key(), *sc.keys), sc.spec, sc.check,
                    sc.resolve)
@@ -58,15 +62,27 @@ def section(name: str, kind: str) -> Section:
     return test_section(kind) if name == "test" else CORE_SECTIONS[name]
 
 
-@cache
 def all_keys() -> tuple[Key, ...]:
     """Every key: the core sections', ``test.kind``, each kind's [test] keys (registry
     order); the order of docs/case-files.md."""
+    return _all_keys(tuple(scenes.SCENES.items()))
+
+
+def keys_by_section() -> dict[str, dict[str, list[Key]]]:
+    """section → key name → every Key of that name (several for a [test] name shared by
+    kinds, e.g. ``max_time_s``)."""
+    return _keys_by_section(tuple(scenes.SCENES.items()))
+
+
+# cached per state of the registry (kind → package pairs), so a scene registered at run
+# time (a test, a plug-in) is seen at once
+@cache
+def _all_keys(registry) -> tuple[Key, ...]:
     out: list[Key] = []
     for name in SECTIONS:
         if name == "test":
             out.append(kind_key())
-            for kind in test_kinds():
+            for kind, _ in registry:
                 out += test_section(kind).keys[1:]
         else:
             out += CORE_SECTIONS[name].keys
@@ -74,11 +90,9 @@ def all_keys() -> tuple[Key, ...]:
 
 
 @cache
-def keys_by_section() -> dict[str, dict[str, list[Key]]]:
-    """section → key name → every Key of that name (several for a [test] name shared by
-    kinds, e.g. ``max_time_s``)."""
+def _keys_by_section(registry) -> dict[str, dict[str, list[Key]]]:
     out: dict[str, dict[str, list[Key]]] = {s: {} for s in SECTIONS}
-    for k in all_keys():
+    for k in _all_keys(registry):
         out[k.section].setdefault(k.name, []).append(k)
     return out
 
