@@ -6,8 +6,10 @@ outer radius R + δ (grain core plus paste layer, m), an (N,) array or a scalar;
 base plate is the plane z = ``base_level`` (default 0). Definitions and the reasons
 for them are in docs/measurements.md.
 
-Deposit geometry: :func:`deposit_mask`, :func:`spread_extents`,
-:func:`spread_diameter`, :func:`deposit_height`, :func:`height_profile`.
+Deposit geometry: :func:`deposit_mask`, :func:`spread_diameters` (EN 12350-8: the
+largest diameter and the one at right angles to it), :func:`spread_diameter`,
+:func:`spread_extents`, :func:`front_diameter`, :func:`deposit_height`,
+:func:`height_profile`.
 Histories and monitors: :func:`t500`, :func:`flow_ceased`, :class:`FlowCeasedMonitor`,
 :func:`mass_above`, :func:`flow_time`, :class:`DischargeMonitor`.
 The analytic references the results are compared with (the Roussel–Coussot pancake, the
@@ -17,6 +19,7 @@ slump regime, Beverloo's discharge) are in ``references.py``.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +31,8 @@ BAND_DIAMETERS = 2.0
 CELL_DIAMETERS = 2.0
 #: Default half-width of the central window for the deposit height, in diameters.
 WINDOW_DIAMETERS = 4.0
+#: Directions (evenly over 180°) searched for the largest spread diameter (3D).
+DIRECTIONS = 180
 
 
 # ------------------------------------------------------------------ deposit geometry
@@ -160,11 +165,99 @@ def spread_extents(pos, outer_radius, dimension: int, centre=None, *, band: floa
     return tuple(out)
 
 
+class SpreadDiameters(NamedTuple):
+    """EN 12350-8's two diameters, m: ``largest`` d1, ``perpendicular`` d2 (at right angles
+    to d1, across its middle; None in 2D), ``angle`` of d1 from the x axis, rad in [0, π)."""
+
+    largest: float
+    perpendicular: float | None
+    angle: float
+
+    @property
+    def mean(self) -> float:
+        """D = (d1 + d2)/2 (3D); d1 in 2D."""
+        return self.largest if self.perpendicular is None else 0.5 * (self.largest
+                                                                       + self.perpendicular)
+
+
+def spread_diameters(pos, outer_radius, dimension: int, *, directions: int = DIRECTIONS,
+                     band: float | None = None, gap: float | None = None,
+                     mask=None) -> SpreadDiameters:
+    """The largest spread diameter and the one perpendicular to it (EN 12350-8), m.
+
+    3D: d1 is the deposit's largest extent, its outline including the outer radii: the
+    widest of its widths max(u·p + r) − min(u·p − r) over ``directions`` directions u
+    evenly over 180°, sharpened to the distance |p_i − p_j| + r_i + r_j of the two
+    elements that bound that width (never below it, never above the true largest
+    extent). d2 is the extent along the perpendicular direction of the elements whose
+    centres lie within ``band`` (default BAND_DIAMETERS mean outer diameters) of the line
+    at right angles to d1 through d1's middle — where the operator lays the tape; a band
+    with no element falls back to the whole deposit. No centre is needed: the diameters
+    are the deposit's own. 2D: d1 is the extent along x, d2 None.
+    The deposit is :func:`deposit_mask` unless ``mask`` is given."""
+    p, r = _deposit(pos, outer_radius, dimension, gap, mask)
+    if dimension == 2:
+        return SpreadDiameters(float((p[:, 0] + r).max() - (p[:, 0] - r).min()), None, 0.0)
+    if directions < 2:
+        raise ValueError("directions must be at least 2")
+    h = p[:, :2]
+    theta = np.arange(directions) * (math.pi / directions)
+    u = np.stack([np.cos(theta), np.sin(theta)])          # (2, K)
+    hi = np.full(directions, -np.inf)
+    lo = np.full(directions, np.inf)
+    i_hi = np.zeros(directions, dtype=np.int64)
+    i_lo = np.zeros(directions, dtype=np.int64)
+    for k in range(0, len(h), 4096):                      # (4096, K) at a time
+        proj = h[k:k + 4096] @ u
+        top, bot = proj + r[k:k + 4096, None], proj - r[k:k + 4096, None]
+        a, b = top.argmax(axis=0), bot.argmin(axis=0)
+        ta, bb = top[a, np.arange(directions)], bot[b, np.arange(directions)]
+        up, down = ta > hi, bb < lo
+        hi[up], i_hi[up] = ta[up], a[up] + k
+        lo[down], i_lo[down] = bb[down], b[down] + k
+    j = int(np.argmax(hi - lo))
+    i, m = int(i_hi[j]), int(i_lo[j])
+    sep = h[i] - h[m]
+    dist = float(np.hypot(*sep))
+    if dist > 0.0:
+        largest, axis = dist + r[i] + r[m], sep / dist
+    else:                                                  # one element bounds both sides
+        largest, axis = float(hi[j] - lo[j]), u[:, j]
+    largest = max(largest, float(hi[j] - lo[j]))
+    across = np.array([-axis[1], axis[0]])
+    along = h @ axis
+    middle = 0.5 * (float((along + r).max()) + float((along - r).min()))
+    if band is None:
+        band = BAND_DIAMETERS * 2.0 * float(r.mean())
+    sel = np.abs(along - middle) <= band
+    if not sel.any():
+        sel = np.ones(len(h), dtype=bool)
+    w = h[sel] @ across
+    perpendicular = float((w + r[sel]).max() - (w - r[sel]).min())
+    angle = float(math.atan2(axis[1], axis[0]) % math.pi)
+    return SpreadDiameters(float(largest), perpendicular, angle)
+
+
 def spread_diameter(pos, outer_radius, dimension: int, centre=None, **kwargs) -> float:
-    """Spread D, m: 3D the mean of the two perpendicular diameters of
-    :func:`spread_extents` (as EN 12350-8 measures it), 2D the deposit's extent along x.
-    Keyword arguments go to :func:`spread_extents`."""
-    return float(np.mean(spread_extents(pos, outer_radius, dimension, centre, **kwargs)))
+    """Spread D, m, as EN 12350-8 defines it: 3D the mean of the largest diameter and the
+    one perpendicular to it (:func:`spread_diameters`; ``centre`` is not needed and not
+    used), 2D the deposit's extent along x. Keyword arguments (``band``, ``gap``,
+    ``mask``, ``directions``) go to :func:`spread_diameters`. (The two diameters along
+    the axes through a given centre are :func:`spread_extents`.)"""
+    return spread_diameters(pos, outer_radius, dimension, **kwargs).mean
+
+
+def front_diameter(pos, outer_radius, dimension: int, centre=None, *, gap: float | None = None,
+                   mask=None) -> float:
+    """Diameter of the smallest circle about ``centre`` (the cone axis; default the
+    deposit's mean horizontal position) that holds the deposit's outline, m:
+    2·max(|h − c| + r) over the deposit, h the horizontal position. The flow front
+    touches a circle of diameter D_c about the axis, in some direction, exactly when this
+    reaches D_c — what t500 watches (:func:`t500`). 2D: 2·max(|x − x_c| + r)."""
+    p, r = _deposit(pos, outer_radius, dimension, gap, mask)
+    c = _centre(p, dimension, centre)
+    h = p[:, : dimension - 1] - c
+    return float(2.0 * np.max(np.sqrt((h * h).sum(axis=1)) + r))
 
 
 def _surface_cells(p, r, dimension, c, cell):
@@ -273,11 +366,13 @@ def _first_crossing(times, values, level, below: bool):
     return float(t[i - 1] + frac * (t[i] - t[i - 1]))
 
 
-def t500(times, spread_diameters, threshold: float = 0.5, *, start_time: float = 0.0) -> float | None:
-    """t500, s: time from ``start_time`` (the start of the cone lift) until the spread
-    first reaches ``threshold`` (m, 0.5 for EN 12350-8), interpolated linearly between
-    samples; None when it never does."""
-    t = _first_crossing(times, spread_diameters, threshold, below=False)
+def t500(times, front_diameters, threshold: float = 0.5, *, start_time: float = 0.0) -> float | None:
+    """t500, s: time from ``start_time`` (the start of the cone lift) until the flow front
+    first touches the circle of diameter ``threshold`` (m; 0.5 for the Abrams cone,
+    EN 12350-8; a cone scaled by s scales the circle to 0.5·s) in any direction:
+    ``front_diameters`` is :func:`front_diameter` over time (about the cone axis);
+    interpolated linearly between samples; None when it never does."""
+    t = _first_crossing(times, front_diameters, threshold, below=False)
     return None if t is None else t - start_time
 
 

@@ -75,12 +75,85 @@ def test_flat_disc_spread_and_height():
     assert M.deposit_height(lifted, R, 3, base_level=0.01) == pytest.approx(3 * D)
 
 
-def test_ellipse_gives_mean_of_two_diameters():
+def test_axis_extents_through_a_centre():
     p = disc_3d(diameter=0.3, layers=1)
     p = p[np.abs(p[:, 1]) <= 0.1]  # cut to 0.3 along x, 0.2 along y
     dx, dy = M.spread_extents(p, R, 3, centre=(0.0, 0.0))
     assert dx == pytest.approx(0.3, abs=D) and dy == pytest.approx(0.2 + D, abs=D)
-    assert M.spread_diameter(p, R, 3, centre=(0, 0)) == pytest.approx((dx + dy) / 2)
+
+
+def ellipse_3d(a=0.15, b=0.1, angle=0.0, r=R):
+    """One layer of grains filling the ellipse of semi-axes a (along ``angle``) and b."""
+    g = np.arange(-a, a + 1e-12, 2 * r)
+    u, v = np.meshgrid(g, g, indexing="ij")
+    sel = (u / (a - r)) ** 2 + (v / (b - r)) ** 2 <= 1.0 + 1e-9
+    u, v = u[sel], v[sel]
+    c, s = math.cos(angle), math.sin(angle)
+    return np.c_[c * u - s * v, s * u + c * v, np.full(len(u), r)]
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.4, math.pi / 2, 2.3])
+def test_en_diameters_of_an_ellipse_in_any_orientation(angle):
+    """EN 12350-8: d1 the largest diameter (the major axis, 0.3 m, whatever its direction),
+    d2 the one at right angles across its middle (the minor axis, 0.2 m); D their mean."""
+    p = ellipse_3d(0.15, 0.1, angle)
+    d = M.spread_diameters(p, R, 3)
+    # to a grain or two: the lattice's longest pair is tilted ~6° off the major axis
+    assert d.largest == pytest.approx(0.3, abs=D)
+    assert d.perpendicular == pytest.approx(0.2, abs=2 * D)
+    assert d.mean == pytest.approx(0.25, abs=1.5 * D)
+    assert M.spread_diameter(p, R, 3) == d.mean
+    turn = (d.angle - angle) % math.pi
+    assert min(turn, math.pi - turn) < 0.15                 # d1 lies along the major axis
+    again = M.spread_diameters(ellipse_3d(0.15, 0.1, 0.0), R, 3)   # the same in any turn
+    assert (d.largest, d.perpendicular) == pytest.approx((again.largest, again.perpendicular),
+                                                         rel=1e-9)
+    assert d.largest >= d.perpendicular
+
+
+def test_largest_diameter_is_the_largest_extent_not_a_sampled_width():
+    """Two grains 0.3 m apart at 37.3°: d1 = 0.3 + 2R exactly (the two bounding elements'
+    distance, not a width sampled every 1°), d2 = one grain across."""
+    a = math.radians(37.3)
+    p = np.array([[0.0, 0.0, R], [0.3 * math.cos(a), 0.3 * math.sin(a), R]])
+    d = M.spread_diameters(p, R, 3, mask=np.ones(2, bool))
+    assert d.largest == pytest.approx(0.3 + 2 * R, rel=1e-12)
+    assert d.perpendicular == pytest.approx(2 * R, rel=1e-12)
+    assert d.angle == pytest.approx(a, rel=1e-9)
+
+
+def test_perpendicular_is_taken_across_the_middle_of_the_largest():
+    """A 0.3 m pancake with a tongue reaching 0.25 m from its centre at 60°: d1 runs through
+    the tongue (0.15 + 0.25 m); d2 crosses d1 at its middle, 0.05 m off the pancake's centre,
+    where the pancake is 2·√(0.15² − 0.05²) wide — not the 0.3 m through the centre."""
+    disc = disc_3d(diameter=0.3, layers=1)
+    a = math.radians(60.0)
+    s = np.arange(0.15, 0.25 - R + 1e-12, 2 * R)
+    tongue = np.c_[s * math.cos(a), s * math.sin(a), np.full(len(s), R)]
+    d = M.spread_diameters(np.vstack([disc, tongue]), R, 3)
+    assert d.largest == pytest.approx(0.40, abs=D)
+    assert d.angle == pytest.approx(a, abs=0.05)
+    assert d.perpendicular == pytest.approx(2 * math.sqrt(0.15**2 - 0.05**2), abs=2 * D)
+
+
+def test_2d_diameter_is_the_extent():
+    p = strip_2d(width=0.3, height=0.02, x0=0.05)
+    d = M.spread_diameters(p, R, 2)
+    assert d.largest == pytest.approx(0.3) and d.perpendicular is None and d.mean == d.largest
+
+
+def test_front_diameter_is_the_circle_about_the_axis_that_holds_the_deposit():
+    """The front reaches a circle about the cone axis in any direction: an off-centre
+    pancake, or a single tongue, sets it, while D does not see the axis at all."""
+    p = disc_3d(diameter=0.3, layers=1) + [0.05, 0.0, 0.0]
+    assert M.front_diameter(p, R, 3, (0.0, 0.0)) == pytest.approx(2 * (0.05 + 0.15), abs=D)
+    assert M.front_diameter(p, R, 3) == pytest.approx(0.3, abs=D)       # about its own centre
+    a = math.radians(135.0)
+    s = np.arange(0.15, 0.24, 2 * R)
+    tongue = np.c_[s * math.cos(a), s * math.sin(a), np.full(len(s), R)]
+    q = np.vstack([disc_3d(diameter=0.3, layers=1), tongue])
+    assert M.front_diameter(q, R, 3, (0.0, 0.0)) == pytest.approx(2 * (s[-1] + R), rel=1e-9)
+    assert M.front_diameter(strip_2d(0.3, x0=0.05), R, 2, (0.0,)) == pytest.approx(0.4)
 
 
 def test_stray_grains_do_not_change_the_spread_3d():
@@ -157,6 +230,23 @@ def test_t500_interpolates_first_crossing():
     assert M.t500(t, d, start_time=0.5) == pytest.approx(2.0)
     assert M.t500(t, d, threshold=0.6) is None
     assert M.t500(t, d, threshold=0.1) == 0.0
+
+
+def test_t500_is_when_the_front_first_touches_the_circle_in_any_direction():
+    """A pancake spreading as an ellipse, semi-axes a(t) = 0.1 + 0.1 t and b = 0.1 m: the
+    front touches the 500 mm circle when a = 0.25 m (t = 1.5 s), long before the mean
+    diameter D reaches 500 mm (it never does); a half-size cone's circle (250 mm) is reached
+    when a = 0.125 m (t = 0.25 s)."""
+    times = np.arange(0.0, 2.01, 0.05)
+    fronts, means = [], []
+    for t in times:
+        p = ellipse_3d(0.1 + 0.1 * t, 0.1, angle=0.7)
+        fronts.append(M.front_diameter(p, R, 3, (0.0, 0.0)))
+        means.append(M.spread_diameter(p, R, 3))
+    assert M.t500(times, fronts) == pytest.approx(1.5, abs=0.05)
+    assert M.t500(times, means) is None
+    assert M.t500(times, fronts, 0.25) == pytest.approx(0.25, abs=0.05)
+    assert M.t500(times, fronts, start_time=0.5) == pytest.approx(1.0, abs=0.05)
 
 
 def ke_for_speed(speed, mass):

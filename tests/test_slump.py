@@ -225,22 +225,27 @@ def test_3d_slump_runs_to_the_end(tmp_path):
     """A tiny 3D run (half-size cone, grains ×8): the 3D path, its two diameters and t500.
 
     0.3 s after the lift the sample is still spreading, so the run goes to its end (fill +
-    lift + maximum time). t500 is the time the recorded spread history first reaches 500 mm:
-    this half-size sample spreads to ~210 mm, so it must be None — and the same history does
-    give a crossing time for a threshold it reaches (150 mm), so the path is exercised."""
+    lift + maximum time). t500 is the time the recorded flow front first touches the circle,
+    500 mm scaled to the half-size cone (250 mm): this sample's front stays inside it (D ~210
+    mm), so it must be None — and the same history does give a crossing time for a circle it
+    reaches (150 mm), so the path is exercised."""
     from scc_dem import measure
     res = run_cli(tmp_path, "simulation.dimension=3", "simulation.coarse_grain=8",
                   "test.fill_settle_time_s=0.3", "test.lift_time_s=0.3", "test.max_time_s=0.3",
                   "output.frame_interval_s=0.2")
     assert res["dimension"] == 3 and res["ended_by"] == "max_time"
     assert res["simulated_time_s"] == pytest.approx(0.9, abs=2 * res["time_step_s"])
-    dx, dy = res["spread_extents_mm"]
-    assert res["spread_diameter_mm"] == pytest.approx(0.5 * (dx + dy))
+    # EN 12350-8: D is the mean of the largest diameter and the one perpendicular to it;
+    # the largest is at least either axis diameter through the cone axis
+    d1, d2 = res["spread_diameter_max_mm"], res["spread_diameter_perpendicular_mm"]
+    assert res["spread_diameter_mm"] == pytest.approx(0.5 * (d1 + d2))
+    assert d1 >= d2 and d1 >= max(res["spread_extents_mm"]) - 1e-9
     assert res["relative_spread"] > 1.0
+    assert res["t500_circle_mm"] == pytest.approx(250.0)    # half-size cone: half the circle
     with h5py.File(res["output"], "r") as f:
-        t = f["observables/spread_diameter/time"][()]
-        d = f["observables/spread_diameter/value"][()]
-    assert d.max() < 0.5 and res["t500_s"] is None
+        t = f["observables/front_diameter/time"][()]
+        d = f["observables/front_diameter/value"][()]
+    assert d.max() < 0.25 and res["t500_s"] is None
     t150 = measure.t500(t, d, 0.15, start_time=res["lift_started_at_s"])
     assert t150 is not None and 0 < t150 < res["simulated_time_s"] - res["lift_started_at_s"]
     assert math.isfinite(res["final_height_mm"]) and res["final_height_mm"] < res["filled_height_mm"]

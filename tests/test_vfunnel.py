@@ -194,7 +194,9 @@ def test_small_case_through_sccdem_run(tmp_path, monkeypatch):
     assert res["mass_left_kg"] <= 0.005 * res["mass_total_kg"]
     # EN 12350-9's reading, the first view down through the outlet, comes with the last grains
     assert res["outlet_clear_at_end"] is True
-    assert 0.7 * res["flow_time_s"] < res["light_through_s"] <= res["flow_time_s"] + 0.01
+    # t_v is that reading; the mass-based time (1 % left) is beside it
+    assert res["flow_time_s"] == res["light_through_s"]
+    assert 0.7 * res["flow_time_mass_s"] < res["flow_time_s"] <= res["flow_time_mass_s"] + 0.5
     run = read_run(res["output"])
     left = run["observables"]["mass_left"]
     assert left["value"][0] == pytest.approx(res["mass_total_kg"])
@@ -205,3 +207,75 @@ def test_small_case_through_sccdem_run(tmp_path, monkeypatch):
     assert any(p.endswith("_discharge.png") for p in res["plots"])
     assert Path(res["json_file"]).exists()
     assert math.isfinite(res["discharge_rate_kg_s"])
+
+
+# ----------------------------------------------------------------------------- t_v
+
+
+class _FakeSim:
+    """What DischargeMonitor uses of a Simulation, driven by hand."""
+
+    def __init__(self, position, mass):
+        from types import SimpleNamespace
+        self.state = SimpleNamespace(position=position, mass=mass, n=len(mass))
+        self.time, self.step, self.dt, self.stopped = 0.0, 0, 1e-4, None
+
+    def attach(self, fn, every_s):
+        self.watch = fn
+
+    def request_stop(self, reason):
+        self.stopped = (reason, self.time)
+
+
+def _watch(sim, t, pos, r):
+    from types import SimpleNamespace
+    sim.time = t
+    sim.watch(SimpleNamespace(time=t, position=pos, mass=sim.state.mass,
+                              outer_radius=np.full(len(pos), r)))
+
+
+@pytest.mark.parametrize("moves_aside", [True, False])
+def test_flow_time_is_when_light_is_first_seen_through_the_outlet(tmp_path, moves_aside):
+    """EN 12350-9: t_v stops when one first sees down through the outlet, not when the mass
+    says empty. 100 grains of 10 g over the outlet, draining; at t = 1 s 99 are below the gate
+    (mass left 1 %: "empty" by mass) but the last sits over the outlet: the run goes on. It
+    rolls aside at 1.2 s: the run stops there, light_at = 1.2 s, the mass time 1.0 s.
+    If it stays, the run stops blocked_after (0.5 s) after the mass said empty, no light."""
+    from scc_dem.scenes.vfunnel.schedule import DischargeMonitor
+    geom = vfunnel_geometry.FunnelGeometry(small_case(tmp_path))
+    dim, w = geom.dimension, geom.outlet_width
+    over = np.zeros((100, dim))
+    over[:, -1] = 0.05                                    # above the gate, over the outlet
+    mass = np.full(100, 0.01)
+    sim = _FakeSim(over, mass)
+    mon = DischargeMonitor(geom, 1.0, 0.01, blocked_after=0.5, every_s=0.01,
+                           remove=lambda s, keep: 0)
+    mon.attach(sim)
+    mon.start(sim)
+    gone = over.copy()
+    gone[1:, -1] = -0.05                                 # 99 below the gate, one left over it
+    for k in range(1, 10):                               # draining, 10 grains per 0.1 s
+        draining = over.copy()
+        draining[100 - 10 * k:, -1] = -0.05
+        _watch(sim, 0.1 * k, draining, w)
+    assert sim.stopped is None
+    _watch(sim, 1.0, gone, w)                            # empty by mass, the view covered
+    assert mon.detector.verdict == "empty" and mon.detector.flow_time == pytest.approx(1.0)
+    assert sim.stopped is None and mon.light_at is None
+    _watch(sim, 1.1, gone, w)
+    assert sim.stopped is None
+    aside = gone.copy()
+    aside[0, 0] = 3 * w                                  # the last grain rolls off the outlet
+    for t in (1.2, 1.3, 1.4, 1.5, 1.6):
+        _watch(sim, t, aside if moves_aside else gone, w)
+        if sim.stopped:
+            break
+    if moves_aside:
+        assert sim.stopped == ("empty", pytest.approx(1.2)) and mon.light_at == pytest.approx(1.2)
+    else:
+        assert sim.stopped == ("empty", pytest.approx(1.5)) and mon.light_at is None
+
+
+def test_verdict_without_a_view_through_the_outlet():
+    text = vfunnel_measurements.verdict("empty", None, None, 0.001, 1.0, False, 4.2)
+    assert "empty by mass after 4.20 s" in text and "no t_v" in text

@@ -73,6 +73,7 @@ FIELDS: dict[str, tuple[str, str]] = {
 KNOWN_UNITS: dict[str, str] = {
     "kinetic_energy": "J",
     "spread_diameter": "m",
+    "front_diameter": "m",
     "deposit_height": "m",
     "mass_left": "kg",
     "cone_height": "m",

@@ -66,7 +66,7 @@ def run(case: Case, log=None, progress=None) -> dict:
     res = base_results(case, KIND, sim, wall, ended_by, recorder, seed)
     res.update(final)
     res.update({
-        "t500_s": t500(recorder.history, lift.start, dim),
+        "t500_s": t500(recorder.history, lift.start, dim, geom),
         "filled_height_mm": settled * 1e3 if settled is not None else None,
         # the drop from the settled fill, not from the cone's top (docs/scenes.md: with the
         # placeholder bond the fill settles below the cone's top, which the slump includes)

@@ -106,7 +106,10 @@ def beverloo_rate(bulk_density: float | None, geom: FunnelGeometry, core_diamete
     return rate
 
 
-def verdict(ended_by, flow_time, cls, mass_left, total_mass, clear) -> str:
+def verdict(ended_by, flow_time, cls, mass_left, total_mass, clear, flow_time_mass=None) -> str:
+    if ended_by == "empty" and flow_time is None:
+        return (f"self-compacting: empty by mass after {flow_time_mass:.2f} s, but the outlet "
+                f"stayed covered from above (no t_v, no VF class)")
     if ended_by == "empty":
         return (f"self-compacting: empty after t_v = {flow_time:.2f} s, "
                 + (f"class {cls}" if cls else "slower than VF2 (> 25 s): no VF class"))

@@ -4,8 +4,10 @@ The funnel is filled (``geometry``) and the filling settles against the closed g
 ``schedule.GateOpening`` removes the gate at ``rest_time_s`` and ``schedule.DischargeMonitor``
 ends the run "empty", "blocked" or at ``max_time_s``.
 
-Results (DESIGN.md; ``measurements``): flow time t_v (from the gate opening until empty;
-None when blocked, never opened or not finished), blocked, the mass left and the total mass,
+Results (DESIGN.md; ``measurements``): flow time t_v (EN 12350-9: from the gate opening until
+one first sees down through the outlet; None when blocked, never opened, not finished or the
+view stayed covered), the mass-based time beside it (until the mass left is
+``empty_mass_fraction`` of the total), blocked, the mass left and the total mass,
 the verdict (self-compacting = complete discharge under its own weight, the paper's
 criterion) and the EN 206 V-funnel class (VF1 t_v < 9 s, VF2 9–25 s, else none), the steady
 discharge rate in the middle of the discharge and the Beverloo estimate for the same outlet
@@ -93,7 +95,11 @@ def run(case: Case, log=None, progress=None) -> dict:
         ended_by = status.ended_by
     else:
         ended_by = "gate_closed" if not test.gate_opens else "max_time"
-    flow_time = discharge.detector.flow_time if ended_by == "empty" else None
+    # t_v (EN 12350-9): until one first sees down through the outlet; the mass-based time
+    # (mass left down to empty_mass_fraction) beside it. Neither for a blocked run.
+    light = discharge.light_at - opened_at if discharge.light_at is not None else None
+    flow_time = light if ended_by == "empty" else None
+    flow_time_mass = discharge.detector.flow_time if ended_by == "empty" else None
     blocked = ended_by == "blocked"
     self_compacting = True if ended_by == "empty" else False if blocked else None
     cls = vf_class(flow_time)
@@ -109,16 +115,17 @@ def run(case: Case, log=None, progress=None) -> dict:
     res["particle_steps_per_s"] = discharge.particle_steps / wall if wall > 0 else None
     res.update({
         "flow_time_s": flow_time,
+        "flow_time_mass_s": flow_time_mass,
         "blocked": blocked,
         "mass_left_kg": mass_left,
         "mass_total_kg": total_mass,
         "mass_left_fraction": mass_left / total_mass,
         "self_compacting": self_compacting,
         "vf_class": cls,
-        "verdict": verdict(ended_by, flow_time, cls, mass_left, total_mass, clear),
+        "verdict": verdict(ended_by, flow_time, cls, mass_left, total_mass, clear,
+                           flow_time_mass),
         "outlet_clear_at_end": clear,
-        "light_through_s": (discharge.light_at - opened_at if discharge.light_at is not None
-                            else None),
+        "light_through_s": light,
         "gate_opened_at_s": opened_at,
         "stopped_at_s": discharge.detector.verdict_time,
         "discharge_rate_kg_s": rate,

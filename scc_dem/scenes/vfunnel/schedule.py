@@ -4,10 +4,12 @@
 
 At t = ``rest_time_s`` the gate is removed (unless ``gate_opens`` is false: a control run
 that ends at rest_time_s + blocked_after_s). From then on the mass left above the gate
-level (``measure.mass_above``) goes to a ``measure.DischargeMonitor`` (the detector): the
-run stops "empty" when it has fallen to ``empty_mass_fraction`` of the total, "blocked" when
-no mass has left (less than 0.1 % of the total) for ``blocked_after_s``, or "max_time" at
-``max_time_s``. Elements that have fallen ``REMOVE_BELOW_OUTLET_WIDTHS`` outlet widths below
+level (``measure.mass_above``) goes to a ``measure.DischargeMonitor`` (the detector): it
+says "empty" when the mass has fallen to ``empty_mass_fraction`` of the total, "blocked" when
+no mass has left (less than 0.1 % of the total) for ``blocked_after_s``. The run stops
+"blocked" at once; "empty" once one also sees down through the outlet (``light_at``: t_v
+as EN 12350-9 stops its clock), or ``blocked_after_s`` after the mass said empty if the view
+stays covered (then there is no t_v); else "max_time" at ``max_time_s``. Elements that have fallen ``REMOVE_BELOW_OUTLET_WIDTHS`` outlet widths below
 the gate are taken out of the simulation (they have left the funnel for good and would only
 cost time); the run file keeps them where they were taken out, at rest.
 """
@@ -36,9 +38,10 @@ def removal_level(geom: FunnelGeometry, gate_level: float = 0.0) -> float:
 
 class DischargeMonitor(Operation):
     """Every ``every_s`` once the gate is open: note when one first sees down through the
-    outlet (``light_at``), stop the run on the detector's verdict, and take the elements
-    fallen below ``remove_level`` out (``remove(sim, keep) -> count``, the recorder's).
-    Counts the particle-steps done (the element count changes)."""
+    outlet (``light_at``), stop the run when the detector says "blocked", or "empty" and
+    the light is seen (or ``blocked_after`` s have passed since "empty" without it), and
+    take the elements fallen below ``remove_level`` out (``remove(sim, keep) -> count``,
+    the recorder's). Counts the particle-steps done (the element count changes)."""
 
     name = "discharge"
     STATE = ("detector", "opened_at", "light_at", "removed", "particle_steps", "counted_to")
@@ -49,6 +52,7 @@ class DischargeMonitor(Operation):
         self.gate_level = gate_level
         self.remove_level = removal_level(geom, gate_level)
         self.detector = measure.DischargeMonitor(total_mass, empty_fraction, blocked_after)
+        self.light_wait = float(blocked_after)
         self.remove = remove
         self.opened_at: float | None = None
         self.light_at: float | None = None
@@ -82,7 +86,9 @@ class DischargeMonitor(Operation):
                 and outlet_clear(snap.position, snap.outer_radius, self.geom, self.gate_level):
             self.light_at = snap.time
         verdict = self.detector.update(snap.time, left)
-        if verdict is not None:
+        if verdict == "blocked" or (verdict == "empty" and (
+                self.light_at is not None
+                or snap.time - self.detector.verdict_time >= self.light_wait)):
             sim.request_stop(verdict)
             return
         fallen = snap.position[:, -1] < self.remove_level
