@@ -253,16 +253,17 @@ def test_grain_dropped_from_1_m_onto_the_plate(dim):
         layer = D if law == LAW_TWO_PHASE else 0.0
         st = one_grain(dim, R + layer + 1e-4, vel, layer=layer)
         ts = choose_time_step(law, p, st.radius, st.layer, st.mass)
-        sim = Simulation(st, floor, law, p, ts, gravity=gravity)
+        # the overlap guard at 10 % of R checks the impact's overlap (≈ 4 % expected) at
+        # every step, in the kernel
+        sim = Simulation(st, floor, law, p, ts, gravity=gravity, max_overlap_fraction=0.1)
         e0 = st.kinetic_energy() + st.potential_energy(np.array(gravity))
-        top, worst = [], []
-        sim.attach(lambda s: (top.append(st.position[0, -1]),
-                              worst.append((R - st.position[0, -1]) / R)), every_steps=1)
         sim.run(until=0.004)                                  # the impact
+        assert st.velocity[0, -1] > 0                         # bounced
+        top = []
+        sim.attach(lambda s: top.append(st.position[0, -1]), every_steps=100)
         sim.run(until=0.5)                                    # rebound and rest
         assert np.all(np.isfinite(st.position))
-        assert max(worst) < 0.1                               # ≈ 4 % of R expected
-        assert max(top[len(top) // 10:]) < 0.3 * 1.0 + R       # e² = 0.09 of the fall, < 0.3
+        assert max(top) < 0.3 * 1.0 + R                       # e² = 0.09 of the fall, < 0.3
         assert st.kinetic_energy() + st.potential_energy(np.array(gravity)) < e0
     soft = two_phase_params(K0, CS, restitution=0.3)
     st = one_grain(dim, R + D + 1e-4, vel, layer=D)
