@@ -77,6 +77,9 @@ def test_plan_is_ladder_times_seeds_with_the_finest_setting(tmp_path):
     assert seeded.seeds == (7, 9) and seeded.keys == ["simulation.coarse_grain"]
     ex = st.plan_study(SMALL, ["simulation.coarse_grain=4,6,8"], extrapolate="simulation.coarse_grain")
     assert ex.extrapolate == "simulation.coarse_grain" and ex.target == 1.0
+    from5 = st.plan_study(SMALL, ["simulation.time_step_safety=0.05,0.1"],
+                          ["simulation.seed=5"], seeds=2)      # --set seed: the first of N
+    assert from5.seeds == (5, 6) and len(from5.sweep.variants) == 4
     fin = st.plan_study(SMALL, ["simulation.time_step_safety=0.05,0.1"],
                         finest=["simulation.time_step_safety=0.1"])
     assert fin.finest == {"simulation.time_step_safety": 0.1}
