@@ -712,7 +712,7 @@ def calibrate_command(
     if json_:
         print_json(cal.to_json(result, model.row_cs, **extra))
     else:
-        print_table([[p.name, result.best.point[p.name], result.std[p.name],
+        print_table([[",".join(p.keys), result.best.point[p.name], result.std[p.name],
                       f"{p.lo:g} … {p.hi:g}", "at a bound" if result.at_bound[p.name] else ""]
                      for p in params], ["key", "fit", "std error", "bounds", ""],
                     f"calibrate — {case} against {data}")

@@ -264,3 +264,25 @@ def test_calibrate_help_and_bad_input():
     res = runner.invoke(app, ["calibrate", str(SMALL), "nowhere.csv", "--fit", A1,
                               "--bounds", f"{A1}=5:60"])
     assert res.exit_code == 2 and "no such file" in res.output
+
+
+def test_calibrate_on_a_dask_cluster_gives_the_local_answer(tmp_path):
+    """--scheduler: the same runs on a LocalCluster's worker, the same report as --jobs 1."""
+    distributed = pytest.importorskip("distributed")
+    data = tmp_path / "measured.csv"
+    data.write_text("characteristic_stress_pa,spread_diameter_mm\n22,240\n")
+    args = ["calibrate", str(SMALL), str(data), "--fit", f"{A0},{A1}", "--bounds", f"{A1}=20:40",
+            "--grid", "2", "--refine", "0", "--json", "--quiet"]
+    reports = []
+    with distributed.LocalCluster(n_workers=1, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        for where, extra in (("dask", ["--scheduler", cluster.scheduler_address]),
+                             ("local", ["--jobs", "1"])):
+            sets = FAST + [f"output.directory={tmp_path / where}"]
+            res = runner.invoke(app, args + extra + [a for s in sets for a in ("--set", s)])
+            assert res.exit_code == 0, res.output
+            reports.append(json.loads(res.stdout))
+    dask, local = reports
+    assert [e["sims"] for e in dask["evaluations"]] == [e["sims"] for e in local["evaluations"]]
+    assert dask["fit"] == local["fit"] and len(dask["evaluations"]) == 2
+    assert dask["fit"][A0]["keys"] == [A0, A1]
