@@ -165,6 +165,28 @@ def spread_extents(pos, outer_radius, dimension: int, centre=None, *, band: floa
     return tuple(out)
 
 
+def _outline_candidates(h, r) -> np.ndarray:
+    """Indices of the elements that can bound the deposit's horizontal width in some
+    direction: the discs (centres ``h``, radii ``r``) whose centre lies within
+    r_i − min(r) of the boundary of the centres' convex hull. (Element i bounds the width
+    along u only if u·p_i + r_i ≥ u·p_v + r_v for the hull vertex v farthest along u, so
+    max_v u·p_v − u·p_i ≤ r_i − min r; the least of the left side over u is p_i's
+    distance to the hull's boundary.) All elements when there are few or the hull is flat."""
+    n = len(h)
+    if n < 64:
+        return np.arange(n)
+    try:
+        from scipy.spatial import ConvexHull
+        eq = ConvexHull(h).equations                      # n·x + c ≤ 0 inside, |n| = 1
+    except Exception:                                      # flat or degenerate: no hull
+        return np.arange(n)
+    depth = np.full(n, np.inf)
+    for k in range(0, len(eq), 256):
+        e = eq[k:k + 256]
+        depth = np.minimum(depth, (-(h @ e[:, :2].T + e[:, 2])).min(axis=1))
+    return np.flatnonzero(depth <= r - r.min() + 1e-12 * (1.0 + np.abs(h).max()))
+
+
 class SpreadDiameters(NamedTuple):
     """EN 12350-8's two diameters, m: ``largest`` d1, ``perpendicular`` d2 (at right angles
     to d1, across its middle; None in 2D), ``angle`` of d1 from the x axis, rad in [0, π)."""
@@ -201,22 +223,24 @@ def spread_diameters(pos, outer_radius, dimension: int, *, directions: int = DIR
     if directions < 2:
         raise ValueError("directions must be at least 2")
     h = p[:, :2]
+    cand = _outline_candidates(h, r)                       # only these can bound a width
+    hc, rc = h[cand], r[cand]
     theta = np.arange(directions) * (math.pi / directions)
     u = np.stack([np.cos(theta), np.sin(theta)])          # (2, K)
     hi = np.full(directions, -np.inf)
     lo = np.full(directions, np.inf)
     i_hi = np.zeros(directions, dtype=np.int64)
     i_lo = np.zeros(directions, dtype=np.int64)
-    for k in range(0, len(h), 4096):                      # (4096, K) at a time
-        proj = h[k:k + 4096] @ u
-        top, bot = proj + r[k:k + 4096, None], proj - r[k:k + 4096, None]
+    for k in range(0, len(hc), 4096):                     # (4096, K) at a time
+        proj = hc[k:k + 4096] @ u
+        top, bot = proj + rc[k:k + 4096, None], proj - rc[k:k + 4096, None]
         a, b = top.argmax(axis=0), bot.argmin(axis=0)
         ta, bb = top[a, np.arange(directions)], bot[b, np.arange(directions)]
         up, down = ta > hi, bb < lo
         hi[up], i_hi[up] = ta[up], a[up] + k
         lo[down], i_lo[down] = bb[down], b[down] + k
     j = int(np.argmax(hi - lo))
-    i, m = int(i_hi[j]), int(i_lo[j])
+    i, m = int(cand[i_hi[j]]), int(cand[i_lo[j]])
     sep = h[i] - h[m]
     dist = float(np.hypot(*sep))
     if dist > 0.0:

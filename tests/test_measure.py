@@ -122,6 +122,22 @@ def test_largest_diameter_is_the_largest_extent_not_a_sampled_width():
     assert d.angle == pytest.approx(a, rel=1e-9)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_largest_diameter_against_every_pair(seed):
+    """Random grains of mixed sizes: d1 lies between the 1°-sampled width and the exact
+    largest extent max |p_i − p_j| + r_i + r_j over all pairs (the hull prefilter loses no
+    candidate), within 4·10⁻⁵ of the latter."""
+    rng = np.random.default_rng(seed)
+    n = 400
+    p = np.c_[rng.normal(0, 0.1, n), rng.normal(0, 0.06, n), np.full(n, R)]
+    r = rng.uniform(0.5 * R, 3 * R, n)
+    h = p[:, :2]
+    exact = (np.hypot(*(h[:, None, :] - h[None, :, :]).transpose(2, 0, 1))
+             + r[:, None] + r[None, :]).max()
+    d = M.spread_diameters(p, r, 3, mask=np.ones(n, bool))
+    assert exact * (1 - 4e-5) <= d.largest <= exact * (1 + 1e-12)
+
+
 def test_perpendicular_is_taken_across_the_middle_of_the_largest():
     """A 0.3 m pancake with a tongue reaching 0.25 m from its centre at 60°: d1 runs through
     the tongue (0.15 + 0.25 m); d2 crosses d1 at its middle, 0.05 m off the pancake's centre,
