@@ -502,8 +502,8 @@ class SimulationModel:
 
     ``case``: the base case (its kind: slump, or vfunnel when only t_v is measured);
     ``flow_case``: the base V-funnel case for t_v (default: ``case`` if it is a V-funnel);
-    ``sets``: ``--set`` texts for every run; ``seeds``: seeds per run (the case's seed and
-    the next ones); ``jobs`` / ``scheduler``: as ``sccdem sweep``. Run files go to
+    ``sets``: ``--set`` texts for every run; ``seeds``: seeds per run (the case's seed, or
+    the row's ``simulation.seed`` column, and the next ones); ``jobs`` / ``scheduler``: as ``sccdem sweep``. Run files go to
     ``<output.directory>/<name>_calibrate_runs/`` (RUN_DEFAULTS: no JSON, no plots).
     Building it validates every run at both ends of every bound: CaseError with every
     problem, before anything runs."""
@@ -528,6 +528,7 @@ class SimulationModel:
         self.base_kind = base.test.kind
         if self.flow_case is None and base.test.kind == "vfunnel":
             self.flow_case = self.case
+        self.n_seeds = seeds
         self.seeds = tuple(base.simulation.seed + i for i in range(seeds))
         run_dir = self.directory / f"{self.name}_calibrate_runs"
         self.run_dir = run_dir
@@ -547,7 +548,8 @@ class SimulationModel:
                 for corner in ("lo", "hi"):
                     point = {p.name: getattr(p, corner) for p in self.parameters}
                     try:
-                        c = load_case(path, self._overrides(row, point, self.seeds[0], "check"))
+                        c = load_case(path, self._overrides(row, point,
+                                                            self.row_seeds(row)[0], "check"))
                     except CaseError as err:
                         problems += err.problems
                         continue
@@ -560,6 +562,14 @@ class SimulationModel:
         if problems:
             raise CaseError(list(dict.fromkeys(problems)))
         self.rows = list(rows)
+
+    def row_seeds(self, row: Row) -> tuple[int, ...]:
+        """The seeds of a row's runs: from its ``simulation.seed`` column if it has one,
+        else from the case's (or --set's) seed; ``seeds`` consecutive ones."""
+        first = row.inputs.get(SEED_KEY)
+        if not isinstance(first, int) or isinstance(first, bool):
+            return self.seeds
+        return tuple(first + i for i in range(self.n_seeds))
 
     def row_cs(self, row: Row) -> float | None:
         """The Cs of the row's slump case (the fitted value if Cs is fitted), Pa."""
@@ -591,7 +601,7 @@ class SimulationModel:
                     if target not in row.measured:
                         continue
                     path, kind = self._case_of(row, target)
-                    for seed in self.seeds:
+                    for seed in self.row_seeds(row):
                         name = (f"{self.name}__b{batch}p{i}_row{row.index + 1}"
                                 f"{'_flow' if kind == 'vfunnel' else ''}_seed{seed}")
                         case = load_case(path, self._overrides(row, point, seed, name))

@@ -224,6 +224,22 @@ def test_simulation_model_validates_and_goes_through_the_sweep_machinery(monkeyp
     assert out[1][0]["spread_diameter_mm_std"] == pytest.approx(math.sqrt(0.5))
 
 
+def test_a_row_keeps_its_own_seed(monkeypatch):
+    seen = []
+
+    def fake_run_variants(variants, jobs=1, scheduler=None, on_done=None):
+        seen.extend(v.case.simulation.seed for v in variants)
+        return [sw.Outcome(v, {"spread_diameter_mm": 500.0}, None, 0.0) for v in variants]
+
+    monkeypatch.setattr(sw, "run_variants", fake_run_variants)
+    rows = [cal.Row(0, "a", ("simulation.seed=7",), {"simulation.seed": 7},
+                    measured={"spread_diameter_mm": 500.0}),
+            cal.Row(1, "b", measured={"spread_diameter_mm": 500.0})]
+    model = cal.SimulationModel(SMALL, cal.parse_parameters([A1], [f"{A1}=5:60"]), rows, seeds=2)
+    model([{A1: 10.0}], rows)
+    assert seen == [7, 8, 1, 2]
+
+
 # ----------------------------------------------------------------------------- end to end
 
 FAST = ["test.fill_settle_time_s=0.2", "test.lift_time_s=0.3", "test.max_time_s=0.4",
