@@ -104,7 +104,7 @@ def test_steady_rate_is_the_slope_in_the_middle():
 def test_cohesionless_discharge_follows_beverloo(tmp_path):
     """A cohesionless assembly (Hooke law: no paste forces, μ = 0.5, no rolling resistance)
     drains through the 2D outlet at the rate Beverloo's law gives per unit depth,
-    W = C ρ_b √g (b − k d)^{3/2}, C = 1.03, k = 1.5 (measure.beverloo_mass_flow_rate), times
+    W = C ρ_b √g (b − k d)^{3/2}, C = 1.03, k = 1.5 (references.beverloo_mass_flow_rate), times
     the disc thickness, with ρ_b the settled bulk density measured above the outlet and d the
     mean core diameter (the contact diameter of the Hooke law). The rate is the slope of the
     discharged mass between 20 % and 70 % of the total.
