@@ -367,8 +367,9 @@ def _reference(plan: StudyPlan, rows: list[SettingRow]) -> dict:
                 if not pts:
                     continue                    # not measured (t500 in 2D): nothing to say
                 notes.append(f"{name}{' ' + str(other) if other else ''}: no Richardson "
-                             f"extrapolation (fewer than three levels ran, or the differences "
-                             f"change sign: not in the asymptotic range)")
+                             f"extrapolation (fewer than three levels ran, or they are not "
+                             f"in the asymptotic range: differences that change sign or "
+                             f"vanish, or an order outside 0.05–12)")
             else:
                 by_level = {p[0]: p[1] for p in pts[:3]}
                 var = None
