@@ -14,10 +14,11 @@ from functools import cache
 from .. import scenes
 from .checks import check_mix, check_paste, check_simulation, resolve_output, resolve_simulation
 from .schema import Key, Section
-from .sections import (MIX_KEYS, OUTPUT_KEYS, PASTE_KEYS, SECTION_DOCS, SIMULATION_KEYS,
-                       TEST_KIND_KEY, MixSpec, OutputSpec, PasteSpec, SimulationSpec)
+from .sections import (INITIAL_KEYS, MIX_KEYS, OUTPUT_KEYS, PASTE_KEYS, SECTION_DOCS,
+                       SIMULATION_KEYS, TEST_KIND_KEY, InitialSpec, MixSpec, OutputSpec,
+                       PasteSpec, SimulationSpec)
 
-SECTIONS = ("mix", "paste", "test", "simulation", "output")
+SECTIONS = ("mix", "paste", "test", "simulation", "output", "initial")
 
 CORE_SECTIONS = {
     "mix": Section("mix", SECTION_DOCS["mix"], MIX_KEYS, MixSpec, check_mix),
@@ -26,6 +27,7 @@ CORE_SECTIONS = {
                           SimulationSpec, check_simulation, resolve_simulation),
     "output": Section("output", SECTION_DOCS["output"], OUTPUT_KEYS, OutputSpec,
                       resolve=resolve_output),
+    "initial": Section("initial", SECTION_DOCS["initial"], INITIAL_KEYS, InitialSpec),
 }
 
 

@@ -5,6 +5,8 @@ leaves too few elements across an opening). A scene calls these from its ``case_
 (``scenes.base.Scene``); they report through the loader's ``Checker``, one line each."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from .schema import Checker
 
 #: An opening (the V-funnel's outlet, the cone's top) narrower than this many of the largest
@@ -25,6 +27,19 @@ def largest_element_m(case) -> float:
     """Outer diameter of the largest element as simulated: (grain + 2 δ) × coarse_grain, m."""
     s = case.simulation.coarse_grain
     return (largest_grain_m(case) + 2.0 * case.mix_result.paste_layer_thickness_m) * s
+
+
+def check_initial(case, c: Checker) -> None:
+    """``[initial] state`` names a file that exists (relative to the case file's folder)."""
+    state = case.initial.state if case.initial is not None else None
+    if not state:
+        return
+    p = Path(state)
+    if not p.is_absolute() and case.path is not None:
+        p = Path(case.path).parent / p
+    if not p.is_file():
+        c.problem("initial.state", f"no such file {p} (expected an sccdem run file or a "
+                                   f"LAMMPS data file)")
 
 
 def check_frame_interval(case, run_s: float, c: Checker) -> None:

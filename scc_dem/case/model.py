@@ -28,6 +28,7 @@ class Case:
     overrides: tuple[str, ...] = ()
     source: str = "<options>"
     mix_result: MixResult | None = dataclasses.field(default=None, repr=False)
+    initial: Spec | None = None     # [initial]: the starting packing (None in old callers)
 
     def __post_init__(self):
         if self.mix_result is None:
@@ -38,7 +39,9 @@ class Case:
         the provenance a run records."""
         out: dict[str, Any] = {"case": self.source, "overrides": list(self.overrides)}
         for name in SECTIONS:
-            out[name] = getattr(self, name).as_dict()
+            spec = getattr(self, name)
+            if spec is not None:
+                out[name] = spec.as_dict()
         out["derived"] = self.mix_result.to_dict()
         return out
 

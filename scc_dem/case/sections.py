@@ -194,6 +194,14 @@ OUTPUT_KEYS: tuple[Key, ...] = (
         "0 = none by wall-clock time", NON_NEGATIVE),
 )
 
+INITIAL_KEYS: tuple[Key, ...] = (
+    Key("initial", "state", "str", None, "",
+        "start from this packing instead of the scene's own filling: an sccdem run file "
+        "(.h5, its last frame) or a LAMMPS data file (atom_style sphere); positions, and "
+        "velocities and core radii where the file has them (path relative to the case "
+        "file; docs/output.md)", NON_EMPTY, default_text="— (the scene fills its container)"),
+)
+
 SECTION_DOCS = {
     "mix": "The aggregate and the volume proportions (PHYSICS §1).",
     "paste": "The paste: its consistency Cs, its density and the grain–paste contact "
@@ -201,6 +209,7 @@ SECTION_DOCS = {
     "test": "Which test is simulated, and its apparatus and schedule.",
     "simulation": "Model and numerical settings.",
     "output": "What is written, and where.",
+    "initial": "Where the elements start (by default the scene fills its container).",
 }
 
 
@@ -231,5 +240,7 @@ SimulationSpec = spec_class(
     "SimulationSpec", SIMULATION_KEYS, "[simulation]; friction_wall and (2D) "
     "out_of_plane_thickness_mm resolved; time_step_s and grain_stiffness_n_m None = automatic "
     "(the engine decides).", __name__)
+InitialSpec = spec_class("InitialSpec", INITIAL_KEYS, "[initial]: the starting packing.",
+                         __name__)
 OutputSpec = spec_class("OutputSpec", OUTPUT_KEYS, "[output]; ``name`` resolved (the case "
                         "file's stem when not given).", __name__)

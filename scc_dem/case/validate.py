@@ -10,6 +10,7 @@ from .. import mix as mixcalc
 from .. import scenes
 from ..errors import CaseError
 from .catalog import SECTIONS, keys_by_section, schema_key, section, test_kinds
+from .consistency import check_initial
 from .model import Case
 from .schema import Checker, Key
 from .sections import RECIPE_KEYS, TEST_KIND_KEY, PasteComponent
@@ -130,7 +131,7 @@ class Builder(Checker):
                  "paste": section("paste", kind).spec(**values["paste"])}
         context = {"path": self.path, "mix_result": mixcalc.characterize(specs["mix"],
                                                                            specs["paste"])}
-        for name in ("test", "simulation", "output"):
+        for name in ("test", "simulation", "output", "initial"):
             sec = section(name, kind)
             if sec.resolve is not None:
                 sec.resolve(values[name], context)
@@ -140,8 +141,9 @@ class Builder(Checker):
         case_check = scenes.scene(kind).case_check   # across sections, on the built case
         if case_check is not None:
             case_check(case, self)
-            if self.problems:
-                raise CaseError(self.problems)
+        check_initial(case, self)
+        if self.problems:
+            raise CaseError(self.problems)
         return case
 
     def _test_kind(self, data) -> str | None:

@@ -105,7 +105,14 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
     """The Simulation of a scene: state, law, automatic (or checked) time step, guards.
     Prints the chosen step and its fraction of the critical step through ``log``."""
     sim_spec = case.simulation
-    state = make_state(positions, elements.radius, elements.layer, mass=elements.mass)
+    velocity = omega = None
+    if getattr(case, "initial", None) is not None and case.initial.state:
+        from .initial import initial_state      # [initial] state: a given packing
+        positions, elements, velocity, omega = initial_state(case, positions, elements, log)
+    state = make_state(positions, elements.radius, elements.layer, mass=elements.mass,
+                       velocity=velocity)
+    if omega is not None:
+        state.angular_velocity[:] = np.asarray(omega, float).reshape(state.angular_velocity.shape)
     law, params = contact_parameters(case, elements, sample_height)
     ts = choose_time_step(law, params, state.radius, state.layer, state.mass,
                           safety=sim_spec.time_step_safety, requested=sim_spec.time_step_s,
