@@ -32,9 +32,10 @@ the elastic force itself, not a spring elongation: when a contact changes zone i
 jumps (k_A/k_B ~ 10²–10⁴) and a stored elongation would turn into a force jump; the force
 is continuous (incremental form, as LIGGGHTS stores its shear history).
 
-Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_cap, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
-C, with the paste's yield instead of the normal force in the cap, so rolling resistance does
-not grow with pressure either).
+Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_y, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
+C, with the paste's yield instead of the normal force in the cap: the paste bridge resists
+rolling, and that resistance does not grow with pressure either — measured with the
+rheometer, a cap that grew with the cores' load made the assembly twice as frictional).
 """
 from __future__ import annotations
 
@@ -61,12 +62,12 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
     s_n: core surface distance, m; h: layer sum, m; area: paste contact area, m²; m_eff: kg;
     vn: approach speed, m/s (> 0 approaching); bridge: per-pair state; wall: against a wall.
     Returns (F_n N (positive repulsive, damping included), k_local N/m, F_cap N, c_t N·s/m,
-    active, new pair state)."""
+    F_y N, active, new pair state)."""
     if s_n >= h and bridge == 0:
-        return 0.0, 0.0, 0.0, 0.0, False, 0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, False, 0
     f, k, zone, new = two_phase_elastic_area(p, s_n, h, r_star, area, bridge)
     if zone == ZONE_D:
-        return 0.0, 0.0, 0.0, 0.0, False, 0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, False, 0
     f_y = p.alpha_yield * p.cs * area
     kt = p.kt_ratio * k
     ct = p.viscosity * area / h if h > 0.0 else 0.0
@@ -82,7 +83,7 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         else:
             c = 2.0 * p.beta_paste * math.sqrt(m_eff * k)
         cap = f_y
-    return f + c * vn, k, cap, ct, True, new
+    return f + c * vn, k, cap, ct, f_y, True, new
 
 
 @njit(cache=True, inline="always")
@@ -117,7 +118,7 @@ def bingham_tangential(dt, kt, cap, ct, nx, ny, nz, vtx, vty, vtz, ex, ey, ez):
 @njit(cache=True, inline="always")
 def bingham_rolling(dt, k, mu_r, r_star, cap, nx, ny, nz, wx, wy, wz, mx, my, mz):
     """Rolling torque on i and the new stored torque: dM = −k_r·ω_rel·dt with the twist (the
-    component along n) removed, |M| ≤ μ_r·R*·F_cap."""
+    component along n) removed, |M| ≤ μ_r·R*·cap (the caller passes F_y)."""
     q = mx * nx + my * ny + mz * nz
     mx -= q * nx
     my -= q * ny

@@ -156,13 +156,13 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             vx, vy, vz = vix - vjx, viy - vjy, viz - vjz
             vn = vx * nx + vy * ny + vz * nz
             if law == LAW_BINGHAM:
-                fn, kk, cap, ct, active, new_b = bingham_interaction(
+                fn, kk, cap, ct, f_y, active, new_b = bingham_interaction(
                     p, s_n, h, r_star, paste_area(p, r_star, ri + rj), m_eff, -vn, hist_b[k], False)
                 mu, mu_r = 0.0, p.mu_roll
             else:
                 fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, h, r_star, m_eff,
                                                                      -vn, hist_b[k], False)
-                cap, ct = 0.0, 0.0
+                cap, ct, f_y = 0.0, 0.0, 0.0
             if not active:
                 hist_b[k] = 0
                 for a in range(dim):
@@ -238,7 +238,7 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 else:
                     rx, ry, rz = 0.0, hist_r[k, 0], 0.0
                 if law == LAW_BINGHAM:
-                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, r_star, cap, nx, ny, nz,
+                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, r_star, f_y, nx, ny, nz,
                                                              wix - wjx, wiy - wjy, wiz - wjz,
                                                              rx, ry, rz)
                 else:
@@ -317,13 +317,13 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             vx, vy, vz = vix - w_vel[w, 0], viy - w_vel[w, 1], viz - w_vel[w, 2]
             vn = vx * nx + vy * ny + vz * nz
             if law == LAW_BINGHAM:
-                fn, kk, cap, ct, active, new_b = bingham_interaction(
+                fn, kk, cap, ct, f_y, active, new_b = bingham_interaction(
                     p, s_n, di, ri, paste_area(p, ri, 2.0 * ri), m_eff, -vn, hw_b[i, w], True)
                 mu, mu_r = 0.0, p.mu_roll
             else:
                 fn, kk, mu, mu_r, active, new_b = normal_interaction(law, p, s_n, di, ri, m_eff, -vn,
                                                                      hw_b[i, w], True)
-                cap, ct = 0.0, 0.0
+                cap, ct, f_y = 0.0, 0.0, 0.0
             if not active:
                 hw_b[i, w] = 0
                 for a in range(dim):
@@ -378,7 +378,7 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 else:
                     rx, ry, rz = 0.0, hw_r[i, w, 0], 0.0
                 if law == LAW_BINGHAM:
-                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, ri, cap, nx, ny, nz,
+                    mx, my, mz, rx, ry, rz = bingham_rolling(dt, kk, mu_r, ri, f_y, nx, ny, nz,
                                                              wix, wiy, wiz, rx, ry, rz)
                 else:
                     mx, my, mz, rx, ry, rz = _rolling(dt, kk, mu_r, ri, fn, nx, ny, nz,

@@ -19,6 +19,7 @@ SCENES = {
     "slump": "scc_dem.scenes.slump",
     "vfunnel": "scc_dem.scenes.vfunnel",
     "settle": "scc_dem.scenes.settle",
+    "rheometer": "scc_dem.scenes.rheometer",
 }
 
 

@@ -1,0 +1,70 @@
+"""The virtual rheometer's [test] keys: the shear box (in mean element diameters, so the
+cell scales with coarse graining), the confining stresses, the shear rates and the travel
+per stage; the spec they become and the check across them."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Check, Checker, Key, Spec, key_table, kind_keys
+
+KIND = "rheometer"
+AT_LEAST_EIGHT = Check("≥ 8", lambda v: v >= 8)
+
+KEYS = kind_keys(
+    KIND,
+    Key("test", "box_width_diameters", "float", 20.0, "",
+        "inner width of the shear box (3D: diameter of the ring), in mean outer element "
+        "diameters 2(R̄ + δ)", AT_LEAST_EIGHT),
+    Key("test", "sample_height_diameters", "float", 16.0, "",
+        "height of the consolidated sample, in mean outer element diameters; the box splits "
+        "at its middle", AT_LEAST_EIGHT),
+    Key("test", "normal_stresses_pa", "list[float]", (250.0, 1000.0), "Pa",
+        "confining (normal) stresses the piston holds, in this order; two or more tell a "
+        "yield-stress fluid (strength independent of pressure) from a frictional material",
+        POSITIVE),
+    Key("test", "shear_rates_per_s", "list[float]", (2.0, 8.0), "1/s",
+        "nominal shear rates γ̇ = V/H (box speed over sample height) of the flow curve",
+        POSITIVE),
+    Key("test", "shear_travel_diameters", "float", 4.0, "",
+        "how far the upper box travels at each rate, in mean outer diameters (alternate "
+        "stages run back and forth, so the halves never part by more than this)", POSITIVE),
+    Key("test", "measure_fraction", "float", 0.5, "",
+        "the last fraction of each stage's travel over which the stresses are averaged",
+        OPEN_FRACTION),
+    Key("test", "consolidation_time_s", "float", 1.0, "s",
+        "longest time the piston gets to bring the sample to each normal stress (it stops "
+        "sooner once the stress has held within 5 % for 0.05 s)", POSITIVE),
+    Key("test", "settle_time_s", "float", 0.05, "s",
+        "rest after each consolidation, at the normal stress, before the box moves",
+        NON_NEGATIVE),
+)
+
+
+@dataclass(frozen=True)
+class RheometerTest(Spec):
+    """[test] of kind "rheometer": a direct shear box under a servo-controlled piston."""
+
+    kind: str
+    box_width_diameters: float
+    sample_height_diameters: float
+    normal_stresses_pa: tuple[float, ...]
+    shear_rates_per_s: tuple[float, ...]
+    shear_travel_diameters: float
+    measure_fraction: float
+    consolidation_time_s: float
+    settle_time_s: float
+
+
+RheometerTest.KEYS = key_table(KEYS)
+
+
+def check(t: dict, c: Checker) -> None:
+    """At least one stress and one rate; the travel must stay well inside the box."""
+    for name in ("normal_stresses_pa", "shear_rates_per_s"):
+        if c.ok(f"test.{name}") and not t[name]:
+            c.problem(f"test.{name}", "is empty (expected at least one value)")
+    if c.ok("test.shear_travel_diameters", "test.box_width_diameters") \
+            and t["shear_travel_diameters"] > 0.3 * t["box_width_diameters"]:
+        c.problem("test.shear_travel_diameters",
+                  f"{t['shear_travel_diameters']:g} opens the box too far (expected at most "
+                  f"0.3 × box_width_diameters = {0.3 * t['box_width_diameters']:g})")

@@ -1,0 +1,287 @@
+"""The virtual rheometer run: fill the box, consolidate at each normal stress, shear at each
+rate, fit.
+
+1. Fill: the mix's element count for the box's volume of sample (``filling``), without
+   gravity — the piston, not the weight, loads the sample, so the stress is the same at
+   every height.
+2. Consolidate in a box of one piece under the servo-controlled piston at the first
+   normal stress; then the box splits at the middle of the consolidated height.
+3. For each normal stress σ (consolidation_time_s at σ, then settle_time_s) and each rate
+   γ̇ (nominal, V = γ̇·H with H the sample height): the upper half moves by
+   shear_travel_diameters at V — back and forth on alternate stages — and the shear stress
+   τ = F_x(upper half + piston)/A and the normal stress are averaged over the end of the
+   travel.
+4. Fits (``fit_flow_curve``): at each σ the Bingham line τ = τ0(σ) + η_app·γ̇; across σ
+   τ0(σ) = c + μ_eff·σ and the exponent n = d ln τ0 / d ln σ (0: a yield-stress fluid,
+   1: purely frictional). docs/rheometer.md gives the method and its references.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...case import Case
+from ...engine import Simulation, make_state
+from ...results import base_results
+from ..common import element_count, make_simulation, out_of_plane_thickness, sample_elements
+from ..filling import fill_container
+from ..recording import Recorder
+from .geometry import ShearBox
+from .schedule import PistonServo, ShearStage
+
+KIND = "rheometer"
+SERVO_EVERY_STEPS = 20
+#: Gap between the box's halves, in smallest outer radii (geometry.ShearBox.shear_walls): without
+#: it elements are cut between the rims (core overlaps beyond the guard in 3D).
+RING_GAP = 0.5
+#: Height whose weight sets the grain stiffness (grain_stiffness): the Abrams cone's, m.
+SLUMP_COLUMN_M = 0.300
+#: Piston speed limit, in √(σ_min/ρ) (the speed whose momentum flux equals the stress).
+PISTON_SPEED_FACTOR = 0.05
+#: Consolidated: the normal stress within this fraction of its target for this long (s).
+CONSOLIDATED, CONSOLIDATED_HOLD_S = 0.05, 0.05
+#: Extra settling under gravity after the fill's free-fall time, s.
+SETTLE_EXTRA_S = 0.1
+#: n = d ln τ0 / d ln σ below this: a yield-stress fluid; above FRICTIONAL: frictional.
+YIELD_STRESS_FLUID, FRICTIONAL = 0.25, 0.75
+
+
+class _Container:
+    """The shear box as ``filling.fill_container`` sees it (height: the sample's)."""
+
+    def __init__(self, box: ShearBox, height: float):
+        self.box, self.height = box, height
+
+    def inside(self, margin, top):
+        return self.box.inside(margin, top)
+
+    def bounds(self, top):
+        return self.box.bounds(top)
+
+    def hopper_section(self, margin):
+        w = self.box.width - 2 * margin
+        return w if self.box.dimension == 2 else math.pi * w * w / 4.0
+
+
+def mean_outer_diameter(case: Case) -> float:
+    s = float(case.simulation.coarse_grain)
+    mr = case.mix_result
+    return 2.0 * s * (mr.mean_core_radius_m + mr.paste_layer_thickness_m)
+
+
+def fit_flow_curve(points: list[dict]) -> dict:
+    """Bingham line per normal stress, and the pressure dependence of τ0 (module docstring).
+    ``points``: dicts with normal_stress_target_pa, shear_rate_per_s, shear_stress_pa."""
+    by_p: dict[float, list] = {}
+    for q in points:
+        by_p.setdefault(q["normal_stress_target_pa"], []).append(q)
+    lines = []
+    for p, qs in by_p.items():
+        rates = np.array([q["shear_rate_per_s"] for q in qs])
+        tau = np.array([q["shear_stress_pa"] for q in qs])
+        if len(set(rates.tolist())) >= 2:
+            eta, tau0 = np.polyfit(rates, tau, 1)
+        else:
+            eta, tau0 = float("nan"), float(tau.mean())
+        sigma = float(np.mean([q["normal_stress_pa"] for q in qs]))
+        lines.append({"normal_stress_target_pa": p, "normal_stress_pa": sigma,
+                      "yield_stress_pa": float(tau0), "plastic_viscosity_pa_s": float(eta)})
+    out = {"bingham": lines}
+    if len(lines) >= 2:
+        sig = np.array([b["normal_stress_pa"] for b in lines])
+        t0 = np.array([b["yield_stress_pa"] for b in lines])
+        mu, c = np.polyfit(sig, t0, 1)
+        out["friction_coefficient"] = float(mu)
+        out["cohesion_pa"] = float(c)
+        lo, hi = int(np.argmin(sig)), int(np.argmax(sig))
+        if t0[lo] > 0 and t0[hi] > 0:
+            n = math.log(t0[hi] / t0[lo]) / math.log(sig[hi] / sig[lo])
+            out["pressure_exponent"] = float(n)
+            out["behaviour"] = ("yield-stress fluid" if n < YIELD_STRESS_FLUID else
+                                "frictional" if n > FRICTIONAL else "frictional–viscoplastic")
+        else:
+            out["pressure_exponent"] = None
+            out["behaviour"] = "no strength measured"
+    return out
+
+
+def yield_stress_at(fit: dict, sigma: float) -> float:
+    """τ0 at the normal stress ``sigma`` (Pa), from the fit's line τ0 = c + μ_eff·σ (or the one
+    value measured)."""
+    if "cohesion_pa" in fit:
+        return fit["cohesion_pa"] + fit["friction_coefficient"] * sigma
+    return fit["bingham"][0]["yield_stress_pa"]
+
+
+def run(case: Case, log=None, progress=None) -> dict:
+    """Run the rheometer; returns the result object (flow curve, fits, behaviour)."""
+    test, dim = case.test, case.simulation.dimension
+    rng = np.random.default_rng(case.simulation.seed)
+    d_out = mean_outer_diameter(case)
+    width = test.box_width_diameters * d_out
+    height = test.sample_height_diameters * d_out
+    thickness = out_of_plane_thickness(case) if dim == 2 else None
+    probe = ShearBox(dim, width, height)
+    area = probe.area(thickness)
+    n = element_count(case, area * height if dim == 3 else width * height)
+    elements = sample_elements(case, n, rng)
+    positions, fill_top = fill_container(_Container(probe, height), elements, rng, dim, "close")
+    top = fill_top + 2.0 * float(elements.outer_radius.max())
+    box = ShearBox(dim, width, top)
+    sigma_max = max(test.normal_stresses_pa)
+    rho = case.mix_result.mixture_density_kg_m3
+    # k_A: the slump's rule (the weight of the Abrams cone's 300 mm column), so that the cell
+    # measures the material the slump simulates; σ_max when that is larger
+    g = case.simulation.gravity_m_s2 if case.simulation.gravity_m_s2 > 0 else 9.81
+    stiff_height = max(SLUMP_COLUMN_M, sigma_max / (rho * g))
+    # the piston moves slowly enough that the momentum it sets moving (ρv²) stays a small
+    # part of the stress it is to hold
+    max_speed = PISTON_SPEED_FACTOR * math.sqrt(min(test.normal_stresses_pa) / rho)
+    # elements of one layer against the piston (its share of contacts, for the servo's gain)
+    layer = (width / d_out) if dim == 2 else area / d_out ** 2
+
+    # --- the fill settles under gravity in a box of one piece, then the piston consolidates
+    # it, without gravity, at the first normal stress
+    sim = make_simulation(case, positions, elements, box.consolidation_walls(top),
+                          sample_height=stiff_height, log=log)
+    sim.run(until=math.sqrt(2.0 * fill_top / g) + SETTLE_EXTRA_S, progress=progress)
+    budget = sigma_max * area * top + float(np.sum(elements.mass)) * max_speed ** 2
+    _no_gravity(sim, budget)
+    servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
+                        layer_count=layer, stiffness=paste_stiffness(sim))
+    servo.attach(sim)
+    _consolidate(sim, servo, test.consolidation_time_s, progress)
+    piston_z = _piston_height(sim, box)
+    if log:
+        log(f"consolidated at {servo.normal_stress:.0f} Pa: sample height "
+            f"{piston_z * 1e3:.1f} mm ({piston_z / d_out:.1f} diameters), {n} elements")
+
+    # --- the split box, from the consolidated state
+    sim = _split(case, sim, box, piston_z, elements, stiff_height, budget)
+    servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
+                        layer_count=layer, stiffness=paste_stiffness(sim))
+    servo.attach(sim)
+    recorder = Recorder(case, sim, KIND, (0.0,) * dim, box.bounds(top)[1],
+                        observables=lambda s: {"normal_stress_pa": servo.normal_stress or 0.0})
+    points, stage = [], 0
+
+    def shear_all(sim):
+        nonlocal stage
+        for k, sigma in enumerate(test.normal_stresses_pa):
+            servo.target = float(sigma)
+            if k > 0:
+                _consolidate(sim, servo, test.consolidation_time_s, progress)
+            sim.run(until=sim.time + test.settle_time_s, progress=progress)
+            for rate in test.shear_rates_per_s:
+                h = _piston_height(sim, box)
+                speed = rate * h * (1.0 if stage % 2 == 0 else -1.0)
+                st = ShearStage(servo, speed, test.shear_travel_diameters * d_out,
+                                test.measure_fraction)
+                st.attach(sim)
+                sim.rearm_energy_guard()
+                sim.allow_energy(budget + float(np.sum(elements.mass)) * speed ** 2)
+                sim.run(until=st.end, progress=progress)
+                st.finish(sim, area, bins=max(4, int(round(h / d_out))))
+                points.append({"normal_stress_target_pa": float(sigma),
+                               "normal_stress_pa": st.normal_stress,
+                               "shear_rate_per_s": float(rate), "shear_speed_m_s": abs(speed),
+                               "sample_height_m": h, "shear_stress_pa": st.shear_stress,
+                               "velocity_profile": st.profile})
+                if log:
+                    log(f"σ = {st.normal_stress:7.1f} Pa, γ̇ = {rate:g} 1/s: τ = "
+                        f"{st.shear_stress:7.2f} Pa")
+                stage += 1
+        return None
+
+    wall = _run_with(recorder, sim, shear_all)
+    fit = fit_flow_curve(points)
+    res = base_results(case, KIND, sim, wall, "protocol_done", recorder, case.simulation.seed)
+    res.update({
+        "box_width_m": width, "sample_height_m": piston_z, "sample_area_m2": area,
+        "bulk_density_kg_m3": float(np.sum(elements.mass)) / (area * piston_z),
+        "mixture_density_kg_m3": rho,
+        "flow_curve": points, **fit,
+    })
+    recorder.finish(res)
+    return res
+
+
+def _run_with(recorder, sim, body):
+    """Run ``body(sim)`` (several sim.run calls) with the run file closed as incomplete if it
+    raises; returns (status, wall seconds)."""
+    import time
+    t0 = time.perf_counter()
+    try:
+        body(sim)
+    except BaseException:
+        recorder.abort()
+        raise
+    return time.perf_counter() - t0
+
+
+def _consolidate(sim: Simulation, servo: PistonServo, max_time: float, progress) -> None:
+    """Run the servo until the normal stress has been within CONSOLIDATED of its target for
+    CONSOLIDATED_HOLD_S, or for ``max_time`` at most."""
+    start, held_since = sim.time, None
+    chunk = CONSOLIDATED_HOLD_S / 5.0
+    while sim.time - start < max_time:
+        sim.run(until=sim.time + chunk, progress=progress)
+        ok = servo.normal_stress is not None and \
+            abs(servo.normal_stress - servo.target) <= CONSOLIDATED * servo.target
+        held_since = (held_since if held_since is not None else sim.time) if ok else None
+        if held_since is not None and sim.time - held_since >= CONSOLIDATED_HOLD_S:
+            return
+
+
+def paste_stiffness(sim: Simulation) -> float | None:
+    """Zone-B stiffness (F_B0 + F_B1)/h of a contact of two mean elements, N/m (None: no
+    paste, e.g. the Hooke law), for the servo's gain."""
+    p, st = sim.params, sim.state
+    r_star = 0.5 * float(np.mean(st.radius))
+    h = 2.0 * float(np.mean(st.layer))
+    area = math.pi * r_star ** 2
+    if p.thickness_2d > 0.0:
+        area *= p.thickness_2d / (4.0 * r_star)
+    k = (p.alpha0 + p.alpha1) * p.cs * area / h if h > 0 else 0.0
+    return k if k > 0 else None
+
+
+def _piston_height(sim: Simulation, box: ShearBox) -> float:
+    """Height of the piston face above the floor, m: the sample's height."""
+    return box.top + float(sim.walls.displacement("piston")[2])
+
+
+def _no_gravity(sim: Simulation, budget: float) -> None:
+    """The piston loads the sample; the weight would add a stress gradient. The energy guard
+    allows the work the piston and the box may do on purpose (``budget``, J)."""
+    sim.gravity3 = np.zeros(3)
+    sim.gravity = np.zeros(sim.state.dimension)
+    sim.rearm_energy_guard()
+    sim.allow_energy(budget)
+
+
+def _split(case, old: Simulation, box: ShearBox, piston_z: float, elements, stiff_height,
+           budget):
+    """A new simulation in the split box from the consolidated state (positions and
+    velocities; the contacts re-form at once, their springs from zero)."""
+    st = old.state
+    sim = make_simulation(case, st.position.copy(), elements,
+                          box.shear_walls(0.5 * piston_z, box.top,
+                                          gap=RING_GAP * float(elements.outer_radius.min())),
+                          sample_height=stiff_height)
+    sim.walls.offset[[k for k, nme in enumerate(sim.walls.names) if nme == "piston"]] = \
+        (0.0, 0.0, piston_z - box.top)
+    sim.walls.version += 1
+    sim.state.velocity[:] = st.velocity
+    _no_gravity(sim, budget)
+    return sim
+
+
+def end_time(case: Case) -> float:
+    """A rough upper bound of the simulated time, s (for the progress bar)."""
+    t = case.test
+    n_p, rates = len(t.normal_stresses_pa), t.shear_rates_per_s
+    travel_time = sum(t.shear_travel_diameters / (r * t.sample_height_diameters) for r in rates)
+    return (n_p * (t.consolidation_time_s + t.settle_time_s + travel_time)
+            + t.consolidation_time_s)

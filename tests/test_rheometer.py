@@ -1,0 +1,82 @@
+"""The virtual rheometer (scenes/rheometer): the fits on synthetic flow curves with known
+answers, and a small 2D shear box that tells the paper's frictional law from the
+yield-stress law."""
+
+import json
+import math
+
+import pytest
+
+from scc_dem.scenes.rheometer.scene import fit_flow_curve, yield_stress_at
+
+
+def points(tau0_of_sigma, eta, sigmas=(200.0, 800.0), rates=(1.0, 3.0, 9.0)):
+    return [{"normal_stress_target_pa": s, "normal_stress_pa": s, "shear_rate_per_s": g,
+             "shear_stress_pa": tau0_of_sigma(s) + eta * g} for s in sigmas for g in rates]
+
+
+def test_bingham_fluid_is_recognised_with_its_yield_stress_and_viscosity():
+    fit = fit_flow_curve(points(lambda s: 30.0, 12.0))
+    for line in fit["bingham"]:
+        assert line["yield_stress_pa"] == pytest.approx(30.0)
+        assert line["plastic_viscosity_pa_s"] == pytest.approx(12.0)
+    assert fit["friction_coefficient"] == pytest.approx(0.0, abs=1e-9)
+    assert fit["cohesion_pa"] == pytest.approx(30.0)
+    assert fit["pressure_exponent"] == pytest.approx(0.0, abs=1e-9)
+    assert fit["behaviour"] == "yield-stress fluid"
+    assert yield_stress_at(fit, 500.0) == pytest.approx(30.0)
+
+
+def test_frictional_material_is_recognised_with_its_friction_coefficient():
+    fit = fit_flow_curve(points(lambda s: 0.6 * s, 0.5))
+    assert fit["friction_coefficient"] == pytest.approx(0.6)
+    assert fit["cohesion_pa"] == pytest.approx(0.0, abs=1e-9)
+    assert fit["pressure_exponent"] == pytest.approx(1.0)
+    assert fit["behaviour"] == "frictional"
+
+
+def test_mohr_coulomb_material_sits_between():
+    """τ0 = c + μσ with cμ-balance at the two stresses: n = ln(τ0(800)/τ0(200))/ln 4."""
+    fit = fit_flow_curve(points(lambda s: 50.0 + 0.25 * s, 2.0))
+    n = math.log((50 + 200) / (50 + 50)) / math.log(4.0)
+    assert fit["pressure_exponent"] == pytest.approx(n)
+    assert fit["behaviour"] == "frictional–viscoplastic"
+    assert yield_stress_at(fit, 400.0) == pytest.approx(150.0)
+
+
+def test_one_rate_gives_the_stress_as_the_yield_stress():
+    fit = fit_flow_curve(points(lambda s: 40.0, 0.0, sigmas=(300.0,), rates=(2.0,)))
+    assert fit["bingham"][0]["yield_stress_pa"] == pytest.approx(40.0)
+    assert math.isnan(fit["bingham"][0]["plastic_viscosity_pa_s"])
+    assert "behaviour" not in fit
+
+
+def run_cell(tmp_path, law, extra=()):
+    from typer.testing import CliRunner
+    from scc_dem.cli import app
+    args = ["run", "cases/rheometer_N3.toml", "--json", "--quiet",
+            "--set", f"simulation.contact_law={law}", "--set", f"output.directory={tmp_path}",
+            "--set", "test.box_width_diameters=12", "--set", "test.sample_height_diameters=10",
+            "--set", "test.shear_rates_per_s=[2.0]", "--set", "test.shear_travel_diameters=3",
+            "--set", "output.frame_interval_s=0", "--set", "paste.bond_alpha_0=1000",
+            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10", *extra]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
+
+
+def test_shear_box_tells_the_frictional_law_from_the_yield_stress_law(tmp_path):
+    """Same mix and paste, two laws: the paper's law (Coulomb on every contact) is frictional
+    — its strength grows about in proportion to the normal stress — while the yield-stress
+    law's strength barely grows."""
+    coulomb = run_cell(tmp_path, "two_phase", ["--set", "output.name=coulomb"])
+    bingham = run_cell(tmp_path, "two_phase_bingham", ["--set", "output.name=bingham"])
+    assert coulomb["pressure_exponent"] > 0.6, coulomb["bingham"]
+    assert bingham["pressure_exponent"] < 0.3, bingham["bingham"]
+    for r in (coulomb, bingham):
+        assert r["kind"] == "rheometer" and len(r["flow_curve"]) == 2
+        assert all(q["shear_stress_pa"] > 0 for q in r["flow_curve"])
+        # the proportional servo lags behind the dilating sample while it shears, but holds
+        # each normal stress within a factor of two (the fits use the measured stresses)
+        for q in r["flow_curve"]:
+            assert 0.5 < q["normal_stress_pa"] / q["normal_stress_target_pa"] < 2.0
