@@ -70,6 +70,10 @@ def sample_elements(case: Case, count: int, rng: np.random.Generator) -> Element
 # ----------------------------------------------------------------------------- contact law
 
 
+#: η of the paste film when the case gives none, for two_phase_bingham (docs/model.md).
+BINGHAM_DEFAULT_VISCOSITY_PA_S = 1.0
+
+
 def grain_stiffness(case: Case, elements: Elements, sample_height: float) -> float:
     """k_A, N/m: the given value, or the softest stiffness that keeps the core overlap under
     the weight of the full sample height below ``overlap_target_fraction`` of the smallest
@@ -91,13 +95,19 @@ def contact_parameters(case: Case, elements: Elements, sample_height: float):
         return law, hooke_params(sim.hooke_normal_stiffness_n_m, sim.hooke_restitution,
                                  sim.hooke_friction, kt_ratio=sim.tangential_stiffness_ratio,
                                  mu_wall=sim.hooke_friction)
+    bingham = sim.contact_law == "two_phase_bingham"
+    viscosity = paste.plastic_viscosity_pa_s
+    if viscosity is None:
+        viscosity = BINGHAM_DEFAULT_VISCOSITY_PA_S if bingham else 0.0
+    thickness = out_of_plane_thickness(case) if bingham and sim.dimension == 2 else 0.0
     return law, two_phase_params(
         k_a=grain_stiffness(case, elements, sample_height), cs=paste.characteristic_stress_pa,
         alpha0=paste.bond_alpha_0, alpha1=paste.bond_alpha_1,
         contact_angle_deg=paste.bridge_contact_angle_deg, restitution=sim.restitution,
-        viscosity=paste.plastic_viscosity_pa_s or 0.0, ramp=paste.cohesion_ramp_fraction,
+        viscosity=viscosity, ramp=paste.cohesion_ramp_fraction,
         kt_ratio=sim.tangential_stiffness_ratio, mu_core=sim.friction_core,
-        mu_paste=sim.friction_paste, mu_wall=sim.friction_wall, mu_roll=sim.rolling_friction)
+        mu_paste=sim.friction_paste, mu_wall=sim.friction_wall, mu_roll=sim.rolling_friction,
+        alpha_yield=paste.yield_alpha if bingham else 0.0, thickness_2d=thickness)
 
 
 def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls: WallSet,
