@@ -759,8 +759,8 @@ def plot_fit(result: Fit, path: str | Path, cs_of=None, title: str = "") -> Path
         ax.set_ylabel(labels[t])
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fit_text = ", ".join(f"{p.name.rsplit('.', 1)[-1]} = {result.best.point[p.name]:.4g}"
-                         for p in result.parameters)
+    fit_text = ", ".join(f"{' = '.join(k.rsplit('.', 1)[-1] for k in p.keys)} = "
+                         f"{result.best.point[p.name]:.4g}" for p in result.parameters)
     fig.suptitle(f"{title + ': ' if title else ''}{fit_text} (rms {result.rms:.2f} σ)",
                  fontsize=9)
     fig.tight_layout()
