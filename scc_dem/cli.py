@@ -102,6 +102,9 @@ def print_result_table(result: dict, title: str = "") -> None:
         for k, v in d.items():
             if isinstance(v, dict):
                 yield from flat(v, f"{prefix}{k}.")
+            elif isinstance(v, list) and any(isinstance(e, (dict, list)) for e in v):
+                # series of records (a flow curve, profiles): too long for a table
+                yield f"{prefix}{k}", f"{len(v)} records (--json or the run file)"
             else:
                 yield f"{prefix}{k}", v
 

@@ -58,7 +58,7 @@ def test_each_scene_spec_has_kind_then_its_keys():
         assert all(k.section == "test" and k.kinds == (kind,) for k in sc.keys), kind
 
 
-UNIT_SUFFIX = {"mm": "_mm", "g/cm³": "_g_cm3", "kg/m³": "_kg_m3", "Pa": "_pa", "Pa·s": "_pa_s",
+UNIT_SUFFIX = {"1/s": "_per_s", "mm": "_mm", "g/cm³": "_g_cm3", "kg/m³": "_kg_m3", "Pa": "_pa", "Pa·s": "_pa_s",
                "s": "_s", "mm/s": "_mm_s", "deg": "_deg", "N/m": "_n_m", "m/s²": "_m_s2"}
 
 

@@ -21,27 +21,42 @@ def test_bingham_fluid_is_recognised_with_its_yield_stress_and_viscosity():
         assert line["yield_stress_pa"] == pytest.approx(30.0)
         assert line["plastic_viscosity_pa_s"] == pytest.approx(12.0)
     assert fit["friction_coefficient"] == pytest.approx(0.0, abs=1e-9)
-    assert fit["cohesion_pa"] == pytest.approx(30.0)
+    assert fit["cohesion_pa"] == pytest.approx(30.0 + 12.0)     # the strength at 1/s
     assert fit["pressure_exponent"] == pytest.approx(0.0, abs=1e-9)
     assert fit["behaviour"] == "yield-stress fluid"
-    assert yield_stress_at(fit, 500.0) == pytest.approx(30.0)
+    assert yield_stress_at(fit, 500.0) == pytest.approx(42.0)
 
 
 def test_frictional_material_is_recognised_with_its_friction_coefficient():
+    """Strength 0.6σ (+ a small viscous part, 0.5 Pa at the lowest rate, 1/s)."""
     fit = fit_flow_curve(points(lambda s: 0.6 * s, 0.5))
     assert fit["friction_coefficient"] == pytest.approx(0.6)
-    assert fit["cohesion_pa"] == pytest.approx(0.0, abs=1e-9)
-    assert fit["pressure_exponent"] == pytest.approx(1.0)
+    assert fit["cohesion_pa"] == pytest.approx(0.5)
+    n = math.log((0.6 * 800 + 0.5) / (0.6 * 200 + 0.5)) / math.log(4.0)
+    assert fit["pressure_exponent"] == pytest.approx(n) and n > 0.99
     assert fit["behaviour"] == "frictional"
 
 
+def test_pressure_dependence_is_judged_at_the_lowest_rate():
+    """A yield-stress fluid whose high-rate points carry a large pressure-dependent inertial
+    term: the Bingham intercept goes negative, the quasi-static strength does not move."""
+    pts = points(lambda s: 40.0, 5.0, rates=(1.0, 8.0))
+    for q in pts:
+        if q["shear_rate_per_s"] == 8.0:
+            q["shear_stress_pa"] += 0.5 * q["normal_stress_pa"]
+    fit = fit_flow_curve(pts)
+    assert fit["bingham"][1]["yield_stress_pa"] < 0.0
+    assert fit["pressure_exponent"] == pytest.approx(0.0, abs=1e-9)
+    assert fit["behaviour"] == "yield-stress fluid"
+
+
 def test_mohr_coulomb_material_sits_between():
-    """τ0 = c + μσ with cμ-balance at the two stresses: n = ln(τ0(800)/τ0(200))/ln 4."""
+    """τ = c + μσ + ηγ̇: at the lowest rate (1/s) n = ln(τ(800)/τ(200))/ln 4."""
     fit = fit_flow_curve(points(lambda s: 50.0 + 0.25 * s, 2.0))
-    n = math.log((50 + 200) / (50 + 50)) / math.log(4.0)
+    n = math.log((50 + 200 + 2) / (50 + 50 + 2)) / math.log(4.0)
     assert fit["pressure_exponent"] == pytest.approx(n)
     assert fit["behaviour"] == "frictional–viscoplastic"
-    assert yield_stress_at(fit, 400.0) == pytest.approx(150.0)
+    assert yield_stress_at(fit, 400.0) == pytest.approx(152.0)
 
 
 def test_one_rate_gives_the_stress_as_the_yield_stress():

@@ -160,7 +160,8 @@ def test_gate_that_never_opens_discharges_nothing(tmp_path):
     case = small_case(tmp_path, "test.gate_opens=false", "simulation.dimension=3",
                       "simulation.coarse_grain=5", "test.depth_mm=40", "test.top_width_mm=120",
                       "test.taper_height_mm=60", "test.outlet_width_mm=50",
-                      "test.rest_time_s=0.15", "test.blocked_after_s=0.1")
+                      "test.rest_time_s=0.15", "test.blocked_after_s=0.1",
+                      "test.strike_off=false")     # the gate's clock, without a brim fill
     res = vfunnel.run(case)
     assert res["ended_by"] == "gate_closed"
     assert res["gate_opened_at_s"] is None and res["flow_time_s"] is None
@@ -190,7 +191,10 @@ def test_small_case_through_sccdem_run(tmp_path, monkeypatch):
     assert res["kind"] == "vfunnel" and res["ended_by"] == "empty"
     assert res["self_compacting"] is True and res["blocked"] is False
     assert res["vf_class"] == vfunnel_measurements.vf_class(res["flow_time_s"]) == "VF1"
-    assert res["gate_opened_at_s"] == pytest.approx(0.4, abs=1e-4)
+    # brim-full: the gate opens once the struck-off fill is at rest, at least rest_time_s in
+    assert res["gate_opened_at_s"] >= 0.4 - 1e-4
+    assert res["gate_opened_at_s"] == pytest.approx(res["fill_at_rest_s"], abs=1e-4)
+    assert res["filled_to_brim"] is True and 0.3 < res["mass_scale_factor"] < 1.0
     assert res["mass_left_kg"] <= 0.005 * res["mass_total_kg"]
     # EN 12350-9's reading, the first view down through the outlet, comes with the last grains
     assert res["outlet_clear_at_end"] is True

@@ -22,7 +22,7 @@ KEYS = kind_keys(
         "confining (normal) stresses the piston holds, in this order; two or more tell a "
         "yield-stress fluid (strength independent of pressure) from a frictional material",
         POSITIVE),
-    Key("test", "shear_rates_per_s", "list[float]", (2.0, 8.0), "1/s",
+    Key("test", "shear_rates_per_s", "list[float]", (1.0, 3.0), "1/s",
         "nominal shear rates γ̇ = V/H (box speed over sample height) of the flow curve",
         POSITIVE),
     Key("test", "shear_travel_diameters", "float", 4.0, "",

@@ -11,9 +11,10 @@ rate, fit.
    shear_travel_diameters at V — back and forth on alternate stages — and the shear stress
    τ = F_x(upper half + piston)/A and the normal stress are averaged over the end of the
    travel.
-4. Fits (``fit_flow_curve``): at each σ the Bingham line τ = τ0(σ) + η_app·γ̇; across σ
-   τ0(σ) = c + μ_eff·σ and the exponent n = d ln τ0 / d ln σ (0: a yield-stress fluid,
-   1: purely frictional). docs/rheometer.md gives the method and its references.
+4. Fits (``fit_flow_curve``): at each σ the Bingham line τ = τ0(σ) + η_app·γ̇; across σ,
+   on the quasi-static strength τ_s(σ) (τ at the lowest rate), τ_s = c + μ_eff·σ and the
+   exponent n = d ln τ_s / d ln σ (0: a yield-stress fluid, 1: purely frictional).
+   docs/rheometer.md gives the method and its references.
 """
 from __future__ import annotations
 
@@ -87,10 +88,17 @@ def fit_flow_curve(points: list[dict]) -> dict:
         sigma = float(np.mean([q["normal_stress_pa"] for q in qs]))
         lines.append({"normal_stress_target_pa": p, "normal_stress_pa": sigma,
                       "yield_stress_pa": float(tau0), "plastic_viscosity_pa_s": float(eta)})
+    # the pressure dependence is judged on the quasi-static strength, the stress at the
+    # lowest rate at each σ: the Bingham intercept is an extrapolation that rate and inertia
+    # effects at the higher rates can push anywhere (even below zero)
+    for line, qs in zip(lines, by_p.values()):
+        slow = min(qs, key=lambda q: q["shear_rate_per_s"])
+        line["quasi_static_strength_pa"] = float(slow["shear_stress_pa"])
+        line["quasi_static_rate_per_s"] = float(slow["shear_rate_per_s"])
     out = {"bingham": lines}
     if len(lines) >= 2:
         sig = np.array([b["normal_stress_pa"] for b in lines])
-        t0 = np.array([b["yield_stress_pa"] for b in lines])
+        t0 = np.array([b["quasi_static_strength_pa"] for b in lines])
         mu, c = np.polyfit(sig, t0, 1)
         out["friction_coefficient"] = float(mu)
         out["cohesion_pa"] = float(c)
@@ -107,11 +115,11 @@ def fit_flow_curve(points: list[dict]) -> dict:
 
 
 def yield_stress_at(fit: dict, sigma: float) -> float:
-    """τ0 at the normal stress ``sigma`` (Pa), from the fit's line τ0 = c + μ_eff·σ (or the one
-    value measured)."""
+    """The quasi-static strength at the normal stress ``sigma`` (Pa), from the fit's line
+    τ_s = c + μ_eff·σ (or the one value measured)."""
     if "cohesion_pa" in fit:
         return fit["cohesion_pa"] + fit["friction_coefficient"] * sigma
-    return fit["bingham"][0]["yield_stress_pa"]
+    return fit["bingham"][0]["quasi_static_strength_pa"]
 
 
 def run(case: Case, log=None, progress=None) -> dict:

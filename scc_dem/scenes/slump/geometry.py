@@ -97,11 +97,11 @@ class ConeGeometry:
         return walls
 
 
-def fill(case: Case, geom: ConeGeometry, rng: np.random.Generator):
-    """Elements of the mix for the cone's volume and their lattice positions in the cone,
-    extended upward by a hopper as far as needed. Returns (elements, positions, hopper top
-    in m; equal to the cone height when no hopper is needed)."""
-    n = element_count(case, geom.measure)
+def fill(case: Case, geom: ConeGeometry, rng: np.random.Generator, overfill: float = 1.0):
+    """Elements of the mix for ``overfill`` × the cone's volume and their lattice positions in
+    the cone, extended upward by a hopper as far as needed. Returns (elements, positions,
+    hopper top in m; equal to the cone height when no hopper is needed)."""
+    n = int(round(overfill * element_count(case, geom.measure)))
     elements = sample_elements(case, n, rng)
     positions, top = fill_container(geom, elements, rng, geom.dimension, LATTICE)
     return elements, positions, top

@@ -19,6 +19,10 @@ KEYS = kind_keys(
         "time to lift the cone; EN 12350-8 asks for 1–3 s", POSITIVE),
     Key("test", "base_plate_size_mm", "float", 900.0, "mm",
         "side of the square base plate (EN 12350-8: at least 900 mm)", POSITIVE),
+    Key("test", "strike_off", "bool", True, "",
+        "fill to the brim as EN 12350-8 does: pour 1.5× the mix's count, settle, strike off "
+        "above the cone's top and scale the element masses to ρ·V (scenes/strike_off.py); "
+        "false: pour the mix's count for the cone's volume and strike nothing off"),
     Key("test", "fill_settle_time_s", "float", 0.5, "s",
         "settling under gravity with the cone in place after filling, before the lift",
         NON_NEGATIVE),

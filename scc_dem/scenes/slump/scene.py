@@ -15,6 +15,7 @@ import numpy as np
 from ...case import Case
 from ...results import base_results
 from ..common import make_simulation
+from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_off, wants_strike_off
 from ..filling import fill_scene
 from ..recording import Recorder
 from .geometry import ConeGeometry, fill, settled_height_estimate
@@ -35,17 +36,35 @@ def run(case: Case, log=None, progress=None) -> dict:
     test, dim = case.test, case.simulation.dimension
     seed = case.simulation.seed
     geom = ConeGeometry(case)
-    elements, pos, hopper_top, walls = fill_scene(case, geom, fill)
+    brim = wants_strike_off(case)
+    overfill = OVERFILL if brim else 1.0
+    elements, pos, hopper_top, walls = fill_scene(
+        case, geom, lambda c, g, rng: fill(c, g, rng, overfill=overfill))
     has_hopper = "hopper" in walls.names
     sample_height = settled_height_estimate(geom, elements)
-    sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)
-    if log is not None:
+    struck = None
+    if brim:
+        # fill to the brim: settle in the cone and hopper, strike off, lift at once
+        if log is not None:
+            log(f"poured {len(elements.radius)} elements ({overfill:g}× the mix's count) into "
+                f"the cone and a hopper up to {hopper_top * 1e3:.0f} mm; settling "
+                f"{test.fill_settle_time_s:g} s, then striking off at the brim")
+        struck = settle_and_strike_off(case, pos, elements, walls, geom.height,
+                                       reference_mass(case, geom.measure),
+                                       test.fill_settle_time_s, sample_height, log=log,
+                                       progress=progress)
+        walls, has_hopper = geom.walls(geom.height), False
+        sim = restart(case, struck, walls, geom.height, log)
+    else:
+        sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)
+    if log is not None and not brim:
         log(f"filled {sim.state.n} elements into the cone"
             + (f" and a hopper up to {hopper_top * 1e3:.0f} mm" if has_hopper else "")
             + f"; settling {test.fill_settle_time_s:g} s, lift {test.lift_time_s:g} s")
 
     total_mass = float(np.sum(sim.state.mass))
-    lift = ConeLift(test.fill_settle_time_s, test.lift_time_s, geom.height / test.lift_time_s,
+    lift = ConeLift(sim.time if brim else test.fill_settle_time_s, test.lift_time_s,
+                    geom.height / test.lift_time_s,
                     lifted=("cone", "hopper") if has_hopper else ("cone",), centre=geom.centre,
                     total_mass=total_mass, log=log)
     lift.attach(sim)
@@ -76,8 +95,14 @@ def run(case: Case, log=None, progress=None) -> dict:
         "lift_started_at_s": lift.start,
         "mean_speed_at_lift_mm_s": (lift.settled_speed * 1e3 if lift.settled_speed is not None
                                     else None),
-        "hopper_height_mm": (hopper_top - geom.height) * 1e3 if has_hopper else 0.0,
+        "hopper_height_mm": (hopper_top - geom.height) * 1e3 if (has_hopper or brim) else 0.0,
         "total_mass_kg": total_mass,
+        "reference_mass_kg": reference_mass(case, geom.measure),
+        "struck_off_elements": struck.struck if struck else 0,
+        "struck_mass_kg": struck.struck_mass_kg if struck else None,
+        "mass_scale_factor": struck.mass_scale_factor if struck else 1.0,
+        "filled_to_brim": struck is not None,
+        "poured_elements": struck.poured if struck else int(sim.state.n),
         "reference_diameter_mm": 2e3 * geom.bottom_radius,
         "reference_height_mm": geom.height * 1e3,
     })

@@ -117,11 +117,12 @@ class FunnelGeometry:
         return inside
 
 
-def fill(case: Case, geom: FunnelGeometry, rng: np.random.Generator):
-    """Elements of the mix for the funnel's volume up to the fill height, and their lattice
-    positions in the funnel, extended upward by a hopper as far as needed. Returns
-    (elements, positions, hopper top in m; the funnel height when no hopper is needed)."""
-    n = element_count(case, geom.measure(geom.fill_height))
+def fill(case: Case, geom: FunnelGeometry, rng: np.random.Generator, overfill: float = 1.0):
+    """Elements of the mix for ``overfill`` × the funnel's volume up to the fill height, and
+    their lattice positions in the funnel, extended upward by a hopper as far as needed.
+    Returns (elements, positions, hopper top in m; the funnel height when no hopper is
+    needed)."""
+    n = int(round(overfill * element_count(case, geom.measure(geom.fill_height))))
     if n < 1:
         raise SccDemError("filling: the funnel holds no element of this mix; lower "
                           "simulation.coarse_grain or raise test.fill_height_mm")

@@ -20,6 +20,11 @@ KEYS = kind_keys(
         POSITIVE),
     Key("test", "depth_mm", "float", 75.0, "mm", "funnel depth (out of the plane in 2D)",
         POSITIVE),
+    Key("test", "strike_off", "bool", True, "",
+        "fill to the brim as EN 12350-9 does: pour 2× the mix's count, let it come to rest "
+        "with the gate shut, strike off at the fill height and scale the element masses to "
+        "ρ·V (scenes/strike_off.py); the gate then opens at once. false: pour the mix's count "
+        "and open the gate after rest_time_s"),
     Key("test", "fill_height_mm", "float", None, "mm",
         "fill height above the gate", POSITIVE,
         default_text="whole funnel (outlet + taper height)"),

@@ -23,6 +23,7 @@ from ...errors import SccDemError
 from ...results import base_results
 from ..common import make_simulation, scale
 from ..filling import fill_scene
+from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_off, wants_strike_off
 from .geometry import FunnelGeometry, fill
 from .measurements import beverloo_rate, outlet_clear, steady_discharge_rate, vf_class, verdict
 from .recording import FunnelRecorder
@@ -48,10 +49,23 @@ def run(case: Case, log=None, progress=None) -> dict:
                           f"opens at rest_time_s = {test.rest_time_s:g} s (expected more)")
     seed = case.simulation.seed
     geom = FunnelGeometry(case)
-    elements, pos, hopper_top, walls = fill_scene(case, geom, fill)
+    brim = wants_strike_off(case)
+    overfill = OVERFILL if brim else 1.0
+    elements, pos, hopper_top, walls = fill_scene(
+        case, geom, lambda c, g, rng: fill(c, g, rng, overfill=overfill))
     has_hopper = "hopper" in walls.names
     sample_height = max(geom.fill_height, float(np.max(pos[:, -1] + elements.outer_radius)))
-    sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)
+    struck, gate_at = None, test.rest_time_s
+    if brim:
+        struck = settle_and_strike_off(case, pos, elements, walls, geom.fill_height,
+                                       reference_mass(case, geom.measure(geom.fill_height)),
+                                       test.rest_time_s, geom.fill_height, log=log,
+                                       progress=progress)
+        elements, walls, has_hopper = struck.elements, geom.walls(geom.height), False
+        sim = restart(case, struck, walls, geom.fill_height, log)
+        gate_at = sim.time
+    else:
+        sim = make_simulation(case, pos, elements, walls, sample_height=sample_height, log=log)
     total_mass = float(np.sum(sim.state.mass))
     thickness = case.simulation.si("out_of_plane_thickness_mm") if dim == 2 else None
     d_out = 2.0 * float(np.mean(elements.outer_radius))
@@ -76,12 +90,12 @@ def run(case: Case, log=None, progress=None) -> dict:
     discharge = DischargeMonitor(geom, total_mass, test.empty_mass_fraction,
                                  test.blocked_after_s, case.output.observable_interval_s,
                                  remove=recorder.remove, gate_level=gate_level)
-    gate = GateOpening(test.rest_time_s, discharge, total_mass, thickness, log=log)
+    gate = GateOpening(gate_at, discharge, total_mass, thickness, log=log)
     if test.gate_opens:
         gate.attach(sim)
-        t_end = test.max_time_s
+        t_end = gate_at + (test.max_time_s - test.rest_time_s)
     else:
-        t_end = test.rest_time_s + test.blocked_after_s
+        t_end = gate_at + test.blocked_after_s
     discharge.attach(sim)
 
     status, wall = recorder.run(sim, progress, until=t_end)
@@ -139,7 +153,14 @@ def run(case: Case, log=None, progress=None) -> dict:
         "mean_core_diameter_mm": d_core * 1e3,
         "elements_at_end": int(st.n),
         "elements_removed": int(discharge.removed),
-        "hopper_height_mm": (hopper_top - geom.height) * 1e3 if has_hopper else 0.0,
+        "hopper_height_mm": (hopper_top - geom.height) * 1e3 if (has_hopper or brim) else 0.0,
+        "filled_to_brim": struck is not None,
+        "fill_at_rest_s": gate_at,
+        "poured_elements": struck.poured if struck else int(len(elements.radius)),
+        "struck_off_elements": struck.struck if struck else 0,
+        "struck_mass_kg": struck.struck_mass_kg if struck else None,
+        "reference_mass_kg": struck.target_mass_kg if struck else None,
+        "mass_scale_factor": struck.mass_scale_factor if struck else 1.0,
         "out_of_plane_thickness_mm": thickness * 1e3 if thickness is not None else None,
     })
     recorder.finish(res)
