@@ -43,6 +43,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -240,7 +241,9 @@ class RunWriter:
         self.frames_written = 0
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        f = self._file = h5py.File(self.write_path, "w", libver="latest")
+        # no file lock: a reader that opens the file in one of the moments when the writer
+        # is out of SWMR mode must not make the writer's reopen fail (readers use SWMR)
+        f = self._file = h5py.File(self.write_path, "w", libver="latest", locking=False)
         try:
             f.attrs["complete"] = False
             f.attrs["stopped"] = NOT_CLOSED
@@ -309,7 +312,11 @@ class RunWriter:
         """Close and reopen the file outside SWMR mode, to create objects or attributes."""
         if self._file.swmr_mode:
             self._file.close()
-            self._file = h5py.File(self.write_path, "a", libver="latest")
+            try:
+                self._file = h5py.File(self.write_path, "a", libver="latest", locking=False)
+            except BaseException:
+                self._closed = True      # nothing left to close; the error goes on
+                raise
             self._lookup()
         return self._file
 
@@ -445,7 +452,21 @@ def _read_series(g: h5py.Group, n: int | None = None) -> dict[str, np.ndarray]:
     return {"step": g["step"][:n], "time": g["time"][:n], "value": g["value"][:n]}
 
 
-def read_run(path: str | Path) -> dict[str, Any]:
+def read_run(path: str | Path, attempts: int = 5) -> dict[str, Any]:
+    """Read a run file (see ``_read_run``); one being written is read in SWMR mode, and
+    when a read meets the writer between two of its states (it leaves SWMR mode for a
+    moment to add an observable, and at the end), it is tried again ``attempts`` times."""
+    for attempt in range(attempts):
+        try:
+            return _read_run(path)
+        except (KeyError, TypeError, ValueError, OSError) as err:
+            if attempt == attempts - 1:
+                raise SccDemError(f"{path}: could not be read ({type(err).__name__}: {err}); "
+                                  f"if a run is writing it, try again") from None
+            time.sleep(0.05 * (attempt + 1))
+
+
+def _read_run(path: str | Path) -> dict[str, Any]:
     """Read a run file written by :class:`RunWriter` (complete or interrupted).
 
     Returns a dict with: ``path``, ``complete`` (bool), ``kind``, ``dimension``,
