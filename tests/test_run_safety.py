@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from scc_dem.cli import app
 from scc_dem.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_UNSTABLE
 from scc_dem.output import read_run
+from scc_dem.output.checkpoint import checkpoint_path
 from scc_dem.output.hdf5 import NOT_CLOSED, partial_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -118,6 +119,8 @@ def test_sigint_stops_cleanly_with_exit_130_and_says_what_to_do(tmp_path):
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert "Traceback" not in err
     assert "interrupted" in err and str(part) in err and "sccdem run" in err
+    # a checkpoint was written on the way out, and the message gives the command to go on
+    assert checkpoint_path(tmp_path / "bench_settle.h5").exists() and "--resume" in err
     run = read_run(part)
     assert run["complete"] is False and run["stopped"].startswith("interrupted: SIGINT at step")
     assert len(run["frame_times"]) >= seen
