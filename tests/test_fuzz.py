@@ -124,7 +124,9 @@ def mutated_cases(draw):
 
 
 known_key = st.sampled_from(ALL_KEYS)
-sets = st.lists(st.tuples(st.one_of(known_key, known_key, known_key, st.text("abc._", max_size=12)),
+# nine keys of ten known (hypothesis does not weight one_of's branches evenly)
+any_key = st.integers(0, 9).flatmap(lambda i: known_key if i else st.text("abc._", max_size=12))
+sets = st.lists(st.tuples(any_key,
                           st.one_of(scalars.map(str), scalars.map(_toml_value))),
                 max_size=3)
 
