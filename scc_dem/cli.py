@@ -332,8 +332,12 @@ def run_command(
             todo = f"To continue: {shlex.join(again + ['--resume'])}"
         else:
             todo = f"No checkpoint yet; to start over: {shlex.join(again)}"
-        typer.echo(f"{c.source}: interrupted{when}; what was written so far is in "
-                   f"{partial_path(h5)} (readable, complete = False). {todo}", err=True)
+        if partial_path(h5).exists():
+            kept = (f"what was written so far is in {partial_path(h5)} (readable, "
+                    f"complete = False)")
+        else:       # stopped while the scene filled its container: no run file yet
+            kept = "nothing was written yet"
+        typer.echo(f"{c.source}: interrupted{when}; {kept}. {todo}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     if json_:
         print_json(result)
