@@ -355,16 +355,22 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 hw_t[i, w, 0], hw_t[i, w, 1], hw_t[i, w, 2] = tx, ty, tz
             else:
                 hw_t[i, w, 0], hw_t[i, w, 1] = tx, tz
+            # the wall's share is read back from the element's force: the element's arithmetic
+            # stays exactly what it was before walls reported forces (bit-identical runs)
             if dim == 3:
+                f0, f1, f2 = force[i, 0], force[i, 1], force[i, 2]
                 force[i, 0] += fn * nx + fsx
                 force[i, 1] += fn * ny + fsy
                 force[i, 2] += fn * nz + fsz
+                w_force[w, 0] += force[i, 0] - f0
+                w_force[w, 1] += force[i, 1] - f1
+                w_force[w, 2] += force[i, 2] - f2
             else:
+                f0, f2 = force[i, 0], force[i, 1]
                 force[i, 0] += fn * nx + fsx
                 force[i, 1] += fn * nz + fsz
-            w_force[w, 0] += fn * nx + fsx
-            w_force[w, 1] += fn * ny + fsy
-            w_force[w, 2] += fn * nz + fsz
+                w_force[w, 0] += force[i, 0] - f0
+                w_force[w, 2] += force[i, 1] - f2
             cx, cy, cz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
             if dim == 3:
                 torque[i, 0] += -li * cx
