@@ -35,6 +35,9 @@ Writing is safe against interruptions and can be watched:
   :func:`open_run_file` does) or after ``h5clear -s FILE``. New objects cannot be created in
   SWMR mode: the writer leaves it for a moment (close, reopen) to add an observable, and for
   the results and the final attributes.
+
+The names and shapes of the layout live in ``output/layout.py``, reading (``read_run``,
+``open_run_file``) in ``output/reader.py``; both are re-exported here.
 """
 
 from __future__ import annotations
@@ -43,7 +46,6 @@ import json
 import math
 import os
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -51,51 +53,11 @@ from typing import Any
 import h5py
 import numpy as np
 
-from scc_dem.errors import SccDemError, StabilityError
+from scc_dem.errors import StabilityError
+from scc_dem.output.layout import (FIELDS, H5MD_VERSION, KNOWN_UNITS, NOT_CLOSED,  # noqa: F401
+                                   SCHEMA_VERSION, field_shape, partial_path)
+from scc_dem.output.reader import _read_run, _read_series, open_run_file, read_run  # noqa: F401
 from scc_dem.results import to_jsonable  # the result object's JSON form
-
-SCHEMA_VERSION = 1
-#: The root attribute ``stopped`` until the writer closes the file: a file that says so while
-#: no run writes it was left by a killed process.
-NOT_CLOSED = "not closed: still running, or the process was killed"
-H5MD_VERSION = (1, 1)
-
-#: Time-dependent per-element fields a run may write: name -> (unit, kind).
-#: kind "vector": (N, dimension); "rotation": (N, 1) in 2D, (N, 3) in 3D; "scalar": (N,).
-FIELDS: dict[str, tuple[str, str]] = {
-    "position": ("m", "vector"),
-    "velocity": ("m/s", "vector"),
-    "angular_velocity": ("rad/s", "rotation"),
-    "radius": ("m", "scalar"),
-    "force": ("N", "vector"),
-}
-
-#: Units of the observables and constants the scenes are expected to write.
-KNOWN_UNITS: dict[str, str] = {
-    "kinetic_energy": "J",
-    "spread_diameter": "m",
-    "front_diameter": "m",
-    "deposit_height": "m",
-    "mass_left": "kg",
-    "cone_height": "m",
-    "wall_height": "m",
-    "gate_opening": "m",
-    "mean_height": "m",
-    "mass": "kg",
-    "radius": "m",
-}
-
-
-def field_shape(name: str, n_particles: int, dimension: int) -> tuple[int, ...]:
-    """Shape of one frame of field ``name`` for ``n_particles`` elements."""
-    if name not in FIELDS:
-        raise ValueError(f"unknown field {name!r}; known fields: {', '.join(FIELDS)}")
-    kind = FIELDS[name][1]
-    if kind == "vector":
-        return (n_particles, dimension)
-    if kind == "rotation":
-        return (n_particles, 1 if dimension == 2 else 3)
-    return (n_particles,)
 
 
 def _dumps(obj: Any) -> str:
@@ -145,24 +107,6 @@ def _append(ds: h5py.Dataset, value) -> None:
     n = ds.shape[0]
     ds.resize(n + 1, axis=0)
     ds[n] = value
-
-
-def partial_path(path: str | Path) -> Path:
-    """Where the run file ``path`` is written until it is complete: ``NAME.partial.h5``."""
-    path = Path(path)
-    return path.with_name(f"{path.stem}.partial{path.suffix or '.h5'}")
-
-
-def open_run_file(path: str | Path) -> h5py.File:
-    """Open a run file for reading: a closed one, one still being written, or one left by a
-    killed writer (both of those in SWMR mode). A file that is not HDF5 is an SccDemError."""
-    try:
-        return h5py.File(path, "r")
-    except OSError as err:
-        try:
-            return h5py.File(path, "r", swmr=True)
-        except OSError:
-            raise SccDemError(f"{path}: not a readable HDF5 file ({err})") from None
 
 
 def stop_reason(err: BaseException | None) -> str:
@@ -444,92 +388,3 @@ class RunWriter:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(complete=exc_type is None, stopped=None if exc is None else stop_reason(exc))
-
-
-# ---------------------------------------------------------------------- reading
-def _read_series(g: h5py.Group, n: int | None = None) -> dict[str, np.ndarray]:
-    n = min(g["step"].shape[0], g["time"].shape[0], g["value"].shape[0]) if n is None else n
-    return {"step": g["step"][:n], "time": g["time"][:n], "value": g["value"][:n]}
-
-
-def read_run(path: str | Path, attempts: int = 5) -> dict[str, Any]:
-    """Read a run file (see ``_read_run``); one being written is read in SWMR mode, and
-    when a read meets the writer between two of its states (it leaves SWMR mode for a
-    moment to add an observable, and at the end), it is tried again ``attempts`` times."""
-    for attempt in range(attempts):
-        try:
-            return _read_run(path)
-        except (KeyError, TypeError, ValueError, OSError) as err:
-            if attempt == attempts - 1:
-                raise SccDemError(f"{path}: could not be read ({type(err).__name__}: {err}); "
-                                  f"if a run is writing it, try again") from None
-            time.sleep(0.05 * (attempt + 1))
-
-
-def _read_run(path: str | Path) -> dict[str, Any]:
-    """Read a run file written by :class:`RunWriter` (complete or interrupted).
-
-    Returns a dict with: ``path``, ``complete`` (bool), ``kind``, ``dimension``,
-    ``n_particles``, ``stopped`` (why an incomplete run ended; "" when complete), ``schema``, ``creator_version``, ``case_given``, ``case_resolved``
-    and ``results`` (dicts; array results as numpy arrays), ``observables``
-    (name -> {"step", "time", "value"} arrays), ``fields`` (names of the written
-    frame fields), ``frame_steps`` and ``frame_times`` (arrays, one entry per complete
-    frame), ``constants`` (name -> array), ``paste_layer_thickness`` (m or None),
-    ``box_lo``, ``box_hi``, and ``frame(i)`` -> {field: array} which reopens the file
-    (negative i counts from the end). A missing or foreign file is an SccDemError.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise SccDemError(f"{path}: no such run file")
-    with open_run_file(path) as f:
-        if "h5md" not in f or "sccdem_schema" not in f["h5md"].attrs:
-            raise SccDemError(f"{path}: not an sccdem run file (no /h5md sccdem_schema)")
-        part = f["particles/all"]
-        fields = [k for k in part if isinstance(part[k], h5py.Group) and k in FIELDS]
-        n_frames = min([part[k]["step"].shape[0] for k in fields] + [part[k]["value"].shape[0] for k in fields]) if fields else 0
-        steps = part[fields[0]]["step"][:n_frames] if fields else np.zeros(0, np.int64)
-        times = part[fields[0]]["time"][:n_frames] if fields else np.zeros(0)
-        constants = {k: part[k][()] for k in part if isinstance(part[k], h5py.Dataset)}
-        observables = {k: _read_series(g) for k, g in f.get("observables", {}).items()}
-        results: dict[str, Any] = {}
-        if "results" in f:
-            results = json.loads(f["results"].attrs.get("json", "{}"))
-            for k, ds in f["results"].items():
-                results[k] = ds[()]
-
-        def params(name):
-            g = f.get(f"parameters/{name}")
-            return json.loads(g.attrs["json"]) if g is not None and "json" in g.attrs else {}
-
-        plt_ = part.attrs.get("paste_layer_thickness")
-        info = {
-            "path": path,
-            "complete": bool(f.attrs.get("complete", False)),
-            "stopped": str(f.attrs.get("stopped", "")),
-            "kind": str(f.attrs.get("kind", "")),
-            "dimension": int(f.attrs["dimension"]),
-            "n_particles": int(f.attrs["n_particles"]),
-            "schema": int(f["h5md"].attrs["sccdem_schema"]),
-            "creator_version": str(f["h5md/creator"].attrs.get("version", "")),
-            "case_given": params("case_given"),
-            "case_resolved": params("case_resolved"),
-            "results": results,
-            "observables": observables,
-            "fields": fields,
-            "frame_steps": steps,
-            "frame_times": times,
-            "constants": constants,
-            "paste_layer_thickness": None if plt_ is None else float(plt_),
-            "box_lo": part["box/lo"][()],
-            "box_hi": part["box/hi"][()],
-        }
-
-    def frame(i: int) -> dict[str, np.ndarray]:
-        if not -n_frames <= i < n_frames:
-            raise IndexError(f"frame {i} out of range: {path} has {n_frames} frames")
-        i %= n_frames
-        with open_run_file(path) as g:
-            return {k: g[f"particles/all/{k}/value"][i] for k in fields}
-
-    info["frame"] = frame
-    return info
