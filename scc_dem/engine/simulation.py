@@ -15,6 +15,8 @@ import numpy as np
 from ..contact.params import LAW_HOOKE, ContactParams, rupture_distance
 from ..errors import StabilityError
 from ..walls import WallSet, wall_distance
+from . import checkpoint_state as _checkpoint
+from .checkpoint_state import STATE_ARRAYS  # noqa: F401  (was defined here)
 from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, compute_forces
 from .integrate import advance, all_finite
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
@@ -26,9 +28,6 @@ from .timestep import TimeStep
 MAX_CHUNK_STEPS = 2000
 _NO_BUFFER = {2: np.zeros((1, 0, 2)), 3: np.zeros((1, 0, 3))}
 _NO_BUFFER_ROT = {2: np.zeros((1, 0, 1)), 3: np.zeros((1, 0, 3))}
-#: The State's arrays a checkpoint holds (all of them: elements may have been removed).
-STATE_ARRAYS = ("position", "velocity", "angular_velocity", "force", "torque", "radius",
-                "layer", "mass", "inertia")
 # Energy guard: the kinetic energy may never exceed this multiple of what the system can
 # release (its initial kinetic energy plus the potential energy of its height span).
 ENERGY_GUARD_FACTOR = 2.0
@@ -263,77 +262,16 @@ class Simulation:
 
     # ---------- checkpoints ----------
     def checkpoint_state(self) -> dict:
-        """Everything the rest of the run depends on, as copies of arrays and plain numbers:
-        the state's arrays, step, rebuild count, the pair list with its history (tangential
-        and rolling springs, bridge states), the wall history, the walls' lists, offsets,
-        velocities and flags, the energy guard's scale, how many scheduled events have fired
-        and when each observer last ran. ``restore_state`` puts it back.
-
-        The scheduled actions and observers themselves are code, not data: the run to be
-        resumed re-creates them, in the same order (a scene does so by building itself
-        again), before ``restore_state``. Taken between chunks (from an observer), the
-        resumed run then takes the same chunks and reaches a bit-identical result."""
-        s, w = self.state, self.walls
-        arrays = {f"state/{k}": getattr(s, k) for k in STATE_ARRAYS}
-        arrays.update({
-            "pairs/start": self._nb_start, "pairs/j": self._nb_j,
-            "pairs/tangential_spring": self._hist_t, "pairs/rolling_spring": self._hist_r,
-            "pairs/bridge": self._hist_b, "pairs/position_at_build": self._pos_at_build,
-            "walls/candidate_start": self._w_start, "walls/candidate_index": self._w_idx,
-            "walls/offset_at_build": self._w_offset_at_build,
-            "walls/tangential_spring": self._hw_t, "walls/rolling_spring": self._hw_r,
-            "walls/bridge": self._hw_b,
-            "walls/offset": w.offset, "walls/velocity": w.velocity, "walls/active": w.active,
-            "observers/last": np.array([-1 if o["last"] is None else o["last"]
-                                        for o in self._observers], np.int64),
-        })
-        out = {k: np.array(v, copy=True) for k, v in arrays.items()}
-        out.update({"step": int(self.step), "rebuilds": int(self.rebuilds), "dt": self.dt,
-                    "energy_scale": float(self._energy_scale),
-                    "events_fired": int(self._events_fired),
-                    "walls_pending_rebuild": bool(self._walls_version != w.version),
-                    "threads": int(self.threads)})
-        return out
+        """Everything the rest of the run depends on, as copies of arrays and plain numbers
+        (``engine.checkpoint_state.checkpoint_state`` says what); ``restore_state`` puts it
+        back, and a run resumed from it between chunks reaches a bit-identical result."""
+        return _checkpoint.checkpoint_state(self)
 
     def restore_state(self, saved: dict) -> None:
-        """Put back what ``checkpoint_state`` returned (see there). The simulation must have
-        been set up as the saved one was: same walls, same time step, the same scheduled
-        events and observers in the same order."""
-        if float(saved["dt"]) != self.dt:
-            raise ValueError(f"checkpoint time step {saved['dt']!r} differs from {self.dt!r}")
-        if len(saved["walls/active"]) != len(self.walls):
-            raise ValueError("checkpoint walls differ from the simulation's")
-        if len(saved["observers/last"]) != len(self._observers):
-            raise ValueError(f"checkpoint has {len(saved['observers/last'])} observers, the "
-                             f"simulation {len(self._observers)}")
-        c = np.ascontiguousarray
-        s, w = self.state, self.walls
-        for k in STATE_ARRAYS:
-            setattr(s, k, c(saved[f"state/{k}"]))
-        self._nb_start, self._nb_j = c(saved["pairs/start"]), c(saved["pairs/j"])
-        self._hist_t, self._hist_r = c(saved["pairs/tangential_spring"]), c(saved["pairs/rolling_spring"])
-        self._hist_b, self._pos_at_build = c(saved["pairs/bridge"]), c(saved["pairs/position_at_build"])
-        self._w_start, self._w_idx = c(saved["walls/candidate_start"]), c(saved["walls/candidate_index"])
-        self._w_offset_at_build = c(saved["walls/offset_at_build"])
-        self._hw_t, self._hw_r = c(saved["walls/tangential_spring"]), c(saved["walls/rolling_spring"])
-        self._hw_b = c(saved["walls/bridge"])
-        w.offset, w.velocity = c(saved["walls/offset"]), c(saved["walls/velocity"])
-        w.active = c(saved["walls/active"])
-        w.version += 1
-        self._walls_version = w.version - 1 if saved["walls_pending_rebuild"] else w.version
-        for ob, last in zip(self._observers, saved["observers/last"]):
-            ob["last"] = None if last < 0 else int(last)
-        fired = int(saved["events_fired"]) - self._events_fired
-        if fired < 0 or fired > len(self._schedule):
-            raise ValueError("checkpoint's schedule differs from the simulation's")
-        del self._schedule[:fired]
-        self._events_fired += fired
-        self.step = int(saved["step"])
-        self.time = self.step * self.dt
-        self.rebuilds = int(saved["rebuilds"])
-        self._energy_scale = float(saved["energy_scale"])
-        self._status[:] = 0
-        self._fbuf = None
+        """Put back what ``checkpoint_state`` returned. The simulation must have been set up
+        as the saved one was: same walls, same time step, the same scheduled events and
+        observers in the same order."""
+        _checkpoint.restore_state(self, saved)
 
     # ---------- running ----------
     def run(self, until: float | None = None, steps: int | None = None,
