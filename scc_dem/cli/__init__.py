@@ -23,11 +23,11 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from . import __version__
-from .case import Case, KEYS, case_from_dict, load_case, parse_override
-from .errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
-from .mix import MixResult
-from .results import to_jsonable  # one JSON conversion for files and stdout
+from .. import __version__
+from ..case import Case, KEYS, case_from_dict, load_case, parse_override
+from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
+from ..mix import MixResult
+from ..results import to_jsonable  # one JSON conversion for files and stdout
 
 app = typer.Typer(
     name="sccdem",
@@ -314,9 +314,9 @@ def run_command(
     NAME.checkpoint.h5 (output.checkpoint_interval_s, output.checkpoint_wall_interval_s,
     and on Ctrl-C): the same command with --resume continues it.
     """
-    from .output.checkpoint import checkpoint_path
-    from .output.hdf5 import partial_path
-    from .runner import output_paths, run_case
+    from ..output.checkpoint import checkpoint_path
+    from ..output.hdf5 import partial_path
+    from ..runner import output_paths, run_case
     if resume and overwrite:
         raise SccDemError("--resume and --overwrite exclude each other: --resume continues "
                           "the interrupted run, --overwrite starts it again")
@@ -354,7 +354,7 @@ def plot_command(
 ):
     """Draw a run's plots as PNG files: deposit profile, spread and height (or discharge)
     against time, and particle snapshots."""
-    from .plots import plot_run
+    from ..plots import plot_run
     if not run_file.is_file():
         raise SccDemError(f"{run_file}: no such run file")
     times = None
@@ -427,7 +427,7 @@ def sweep_command(
     CSV's error column, the others go on, and the sweep exits with code 1 at the end.
     docs/sweeps.md has the details and the shell-loop equivalent.
     """
-    from . import sweep as sw
+    from .. import sweep as sw
     if jobs is not None and scheduler is not None:
         raise SccDemError("--jobs and --scheduler exclude each other: the cluster's workers "
                           "decide how many variants run at once")
@@ -549,8 +549,8 @@ def study_command(
     Writes NAME_study.csv, .json, .png and the per-run NAME_study_runs.csv; exit code 1 when
     some runs failed. docs/accuracy.md has the method.
     """
-    from . import study as st
-    from . import sweep as sw
+    from .. import study as st
+    from .. import sweep as sw
     if jobs is not None and scheduler is not None:
         raise SccDemError("--jobs and --scheduler exclude each other: the cluster's workers "
                           "decide how many runs go at once")
@@ -674,7 +674,7 @@ def calibrate_command(
     .json and .png. Exit code 1 when some runs failed (their rows count as misses).
     docs/calibrate.md has the method.
     """
-    from . import calibrate as cal
+    from .. import calibrate as cal
     if jobs is not None and scheduler is not None:
         raise SccDemError("--jobs and --scheduler exclude each other: the cluster's workers "
                           "decide how many runs go at once")
