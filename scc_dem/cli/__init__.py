@@ -145,6 +145,13 @@ SetOption = Annotated[list[str], typer.Option(
     "--set", metavar="SECTION.KEY=VALUE",
     help="Override a case key (repeatable), e.g. --set paste.characteristic_stress_pa=29.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object instead.")]
+# where the runs of study and calibrate go (sweep words its own help for variants)
+JobsOption = Annotated[Optional[int], typer.Option(
+    "--jobs", "-j", metavar="N", show_default=False,
+    help="Run N runs at a time in local worker processes (default 1).")]
+SchedulerOption = Annotated[Optional[str], typer.Option(
+    "--scheduler", metavar="ADDRESS", show_default=False,
+    help="Run on a Dask distributed cluster, as sccdem sweep does.")]
 
 
 # ----------------------------------------------------------------------------- commands

@@ -6,7 +6,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
-from . import SetOption, app, print_json, print_table, user_errors
+from . import JobsOption, SchedulerOption, SetOption, app, print_json, print_table, user_errors
 
 # ----------------------------------------------------------------------------- calibrate
 
@@ -49,12 +49,8 @@ def calibrate_command(
         "--sigma", metavar="TARGET=VALUE",
         help="Measurement scatter that scales the residuals (default "
              "spread_diameter_mm=27, flow_time_s=1).")] = [],
-    jobs: Annotated[Optional[int], typer.Option(
-        "--jobs", "-j", metavar="N", show_default=False,
-        help="Run N runs at a time in local worker processes (default 1).")] = None,
-    scheduler: Annotated[Optional[str], typer.Option(
-        "--scheduler", metavar="ADDRESS", show_default=False,
-        help="Run on a Dask distributed cluster, as sccdem sweep does.")] = None,
+    jobs: JobsOption = None,
+    scheduler: SchedulerOption = None,
     out: Annotated[Optional[Path], typer.Option(
         "--out", metavar="STEM", show_default=False,
         help="Report files STEM.csv, .json, .png (default "

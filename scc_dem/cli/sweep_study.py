@@ -7,7 +7,8 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, SccDemError
-from . import SetOption, app, format_value, print_json, print_table, user_errors
+from . import (JobsOption, SchedulerOption, SetOption, app, format_value, print_json, print_table,
+               user_errors)
 
 # ----------------------------------------------------------------------------- sweep
 
@@ -161,12 +162,8 @@ def study_command(
         help="Compare with the Richardson extrapolate along this numeric ladder key (≥ 3 "
              "levels, order estimated) to TARGET (default 0; 1 for coarse_grain) instead "
              "of the finest run.")] = None,
-    jobs: Annotated[Optional[int], typer.Option(
-        "--jobs", "-j", metavar="N", show_default=False,
-        help="Run N runs at a time in local worker processes (default 1).")] = None,
-    scheduler: Annotated[Optional[str], typer.Option(
-        "--scheduler", metavar="ADDRESS", show_default=False,
-        help="Run on a Dask distributed cluster, as sccdem sweep does.")] = None,
+    jobs: JobsOption = None,
+    scheduler: SchedulerOption = None,
     csv: Annotated[Optional[Path], typer.Option(
         "--csv", metavar="FILE", show_default=False,
         help="The per-setting table (default: OUTPUT.DIRECTORY/NAME_study.csv; the JSON "

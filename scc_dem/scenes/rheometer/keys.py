@@ -3,9 +3,7 @@ cell scales with coarse graining), the confining stresses, the shear rates and t
 per stage; the spec they become and the check across them."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Check, Checker, Key, Spec, key_table, kind_keys
+from ...case.schema import NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Check, Checker, Key, kind_keys, test_spec
 
 KIND = "rheometer"
 AT_LEAST_EIGHT = Check("≥ 8", lambda v: v >= 8)
@@ -40,22 +38,9 @@ KEYS = kind_keys(
 )
 
 
-@dataclass(frozen=True)
-class RheometerTest(Spec):
-    """[test] of kind "rheometer": a direct shear box under a servo-controlled piston."""
-
-    kind: str
-    box_width_diameters: float
-    sample_height_diameters: float
-    normal_stresses_pa: tuple[float, ...]
-    shear_rates_per_s: tuple[float, ...]
-    shear_travel_diameters: float
-    measure_fraction: float
-    consolidation_time_s: float
-    settle_time_s: float
-
-
-RheometerTest.KEYS = key_table(KEYS)
+RheometerTest = test_spec(
+    "RheometerTest", KEYS,
+    "[test] of kind 'rheometer': a direct shear box under a servo-controlled piston.", __name__)
 
 
 def check(t: dict, c: Checker) -> None:
