@@ -20,13 +20,18 @@ def checkpoint_state(sim: Simulation) -> dict:
     """Everything the rest of the run depends on, as copies of arrays and plain numbers:
     the state's arrays, step, rebuild count, the pair list with its history (tangential
     and rolling springs, bridge states), the wall history, the walls' lists, offsets,
-    velocities and flags, the energy guard's scale, how many scheduled events have fired
-    and when each observer last ran. ``restore_state`` puts it back.
+    velocities and flags, the walls' force on the elements at the last step and its time
+    integral (``Simulation.wall_force``, ``wall_impulse``: a servo reads them), the energy
+    guard's scale, how many scheduled events have fired and how many are still pending
+    (with their times), and when each observer last ran. ``restore_state`` puts it back.
 
     The scheduled actions and observers themselves are code, not data: the run to be
     resumed re-creates them, in the same order (a scene does so by building itself
     again), before ``restore_state``. Taken between chunks (from an observer), the
-    resumed run then takes the same chunks and reaches a bit-identical result."""
+    resumed run then takes the same chunks and reaches a bit-identical result. A scene
+    whose schedule grows as it goes (the rheometer schedules each shear stage's event when
+    the stage starts) re-creates only the events still to come, or the last ones: the
+    restore keeps the last ``events/pending`` of the re-created schedule."""
     s, w = sim.state, sim.walls
     arrays = {f"state/{k}": getattr(s, k) for k in STATE_ARRAYS}
     arrays.update({
@@ -38,6 +43,8 @@ def checkpoint_state(sim: Simulation) -> dict:
         "walls/tangential_spring": sim._hw_t, "walls/rolling_spring": sim._hw_r,
         "walls/bridge": sim._hw_b,
         "walls/offset": w.offset, "walls/velocity": w.velocity, "walls/active": w.active,
+        "walls/force": sim.wall_force, "walls/impulse": sim.wall_impulse,
+        "events/pending_times": np.array([e[0] for e in sim._schedule], float),
         "observers/last": np.array([-1 if o["last"] is None else o["last"]
                                     for o in sim._observers], np.int64),
     })
@@ -61,6 +68,7 @@ def restore_state(sim: Simulation, saved: dict) -> None:
     if len(saved["observers/last"]) != len(sim._observers):
         raise ValueError(f"checkpoint has {len(saved['observers/last'])} observers, the "
                          f"simulation {len(sim._observers)}")
+    _restore_schedule(sim, saved)           # checks first, so a refusal changes nothing
     c = np.ascontiguousarray
     s, w = sim.state, sim.walls
     for k in STATE_ARRAYS:
@@ -78,14 +86,30 @@ def restore_state(sim: Simulation, saved: dict) -> None:
     sim._walls_version = w.version - 1 if saved["walls_pending_rebuild"] else w.version
     for ob, last in zip(sim._observers, saved["observers/last"]):
         ob["last"] = None if last < 0 else int(last)
-    fired = int(saved["events_fired"]) - sim._events_fired
-    if fired < 0 or fired > len(sim._schedule):
-        raise ValueError("checkpoint's schedule differs from the simulation's")
-    del sim._schedule[:fired]
-    sim._events_fired += fired
+    if "walls/impulse" in saved:            # (earlier checkpoints lack them)
+        sim.wall_force = c(saved["walls/force"])
+        sim.wall_impulse = c(saved["walls/impulse"])
     sim.step = int(saved["step"])
     sim.time = sim.step * sim.dt
     sim.rebuilds = int(saved["rebuilds"])
     sim._energy_scale = float(saved["energy_scale"])
     sim._status[:] = 0
     sim._fbuf = None
+
+
+def _restore_schedule(sim: Simulation, saved: dict) -> None:
+    """Drop the events of the re-created schedule that had fired: all but the last
+    ``len(events/pending_times)``, whose times must be the saved ones. (A checkpoint without
+    the pending times: the first ``events_fired`` of a schedule re-created whole.)"""
+    if "events/pending_times" in saved:
+        pending = np.asarray(saved["events/pending_times"], float)
+        drop = len(sim._schedule) - len(pending)
+        if drop < 0 or any(e[0] != t for e, t in zip(sim._schedule[drop:], pending)):
+            raise ValueError("checkpoint's schedule differs from the simulation's")
+        sim._events_fired = int(saved["events_fired"])
+    else:
+        drop = int(saved["events_fired"]) - sim._events_fired
+        if drop < 0 or drop > len(sim._schedule):
+            raise ValueError("checkpoint's schedule differs from the simulation's")
+        sim._events_fired += drop
+    del sim._schedule[:drop]
