@@ -15,12 +15,12 @@ from pathlib import Path
 from . import _numba_cache
 from .case import Case
 from .errors import RunInterrupted, SccDemError
-from .output.checkpoint import checkpoint_path
+from .output.checkpoint import checkpoint_path, read_checkpoint_scene
 from .output.hdf5 import partial_path
 from .progress import RunProgress
 from .results import to_jsonable
 from .scenes import scene as find_scene
-from .scenes.checkpointing import RESUME
+from .scenes.checkpointing import RESUME, checkpoint_phase
 from .scenes.recording import output_paths
 
 
@@ -62,11 +62,13 @@ def check_output_free(case: Case, overwrite: bool) -> None:
                           f"--set output.name=OTHER writes beside it")
 
 
-def resume_files(case: Case) -> tuple[Path, Path]:
+def resume_files(case: Case) -> tuple[Path, Path | None]:
     """(checkpoint, run file to copy the frames from) of an interrupted run of ``case``;
     SccDemError when there is nothing to resume. The partial run file is moved aside to
     ``NAME.resumed-from.h5`` (kept there until the resumed run has copied it, so a resume
-    killed while copying can be resumed again)."""
+    killed while copying can be resumed again). A checkpoint taken in the scene's prelude
+    (``scenes.prelude``: the brim-full fill settling, before the run file exists) needs no
+    run file: (checkpoint, None)."""
     h5 = output_paths(case)["h5"]
     ck, partial = checkpoint_path(h5), partial_path(h5)
     source = h5.with_name(f"{h5.stem}.resumed-from{h5.suffix}")
@@ -77,6 +79,8 @@ def resume_files(case: Case) -> tuple[Path, Path]:
         raise SccDemError(f"{ck}: no checkpoint to resume from (a checkpoint is written every "
                           f"output.checkpoint_wall_interval_s and when a run is interrupted); "
                           f"run without --resume to start over")
+    if checkpoint_phase(read_checkpoint_scene(ck)) == "prelude":
+        return ck, None
     if not source.exists():
         if not partial.exists():
             raise SccDemError(f"{partial}: no partial run file beside the checkpoint; run "

@@ -80,7 +80,12 @@ def test_killed_and_resumed_run_is_bit_identical(tmp_path, case, sets, kill_afte
     killed = read_run(partial_path(h5))
     assert not killed["complete"] and len(killed["frame_times"]) >= 2
 
-    resumed = _cli(out, "--resume", case=case, sets=sets)
+    res = runner.invoke(app, ["run", case, *sets, "--set", f"output.directory={out}",
+                              "--resume"])
+    assert res.exit_code == 0, res.output
+    # the checkpoint holds the struck-off sample: the settling is not run again
+    assert "resuming after the strike-off (from the checkpoint)" in " ".join(res.stderr.split())
+    resumed = json.loads((out / f"{name}.json").read_text())
     assert {k: v for k, v in resumed.items() if k not in VARYING} == \
         {k: v for k, v in whole.items() if k not in VARYING}
     assert not checkpoint_path(h5).exists() and not partial_path(h5).exists()
@@ -115,3 +120,99 @@ def test_a_checkpoint_of_another_case_is_refused(tmp_path):
     res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
                               "--set", "paste.characteristic_stress_pa=11", "--resume"])
     assert res.exit_code == 2 and "another case" in res.stderr
+
+
+# ----------------------------------------------------------------------------- the prelude
+
+PRELUDE_STOPPER = textwrap.dedent("""
+    # the run, stopped in its prelude (the brim-full fill settling in the cone, before the
+    # run file exists): SIGKILL right after its STOP_AFTER-th prelude checkpoint, or SIGINT
+    # to itself at the end of its STOP_AFTER-th chunk of steps (STOP_HOW)
+    import os, signal, sys
+    import scc_dem.scenes.prelude as pm
+    from scc_dem.cli import app
+    after, how = int(os.environ["STOP_AFTER"]), os.environ["STOP_HOW"]
+    count = [0]
+    if how == "kill":
+        written = pm.write_checkpoint
+        def killing(*a, **k):
+            out = written(*a, **k)
+            count[0] += 1
+            if count[0] >= after:
+                os.kill(os.getpid(), signal.SIGKILL)
+            return out
+        pm.write_checkpoint = killing
+    else:
+        wrap = pm.PreludeCheckpointer.wrap
+        def wrapping(self, progress):
+            def interrupting(sim):
+                count[0] += 1
+                if count[0] == after:
+                    os.kill(os.getpid(), signal.SIGINT)
+                return progress(sim)
+            return wrap(self, interrupting)
+        pm.PreludeCheckpointer.wrap = wrapping
+    sys.argv = ["sccdem", "run", *sys.argv[1:]]
+    app()
+""")
+
+
+@pytest.fixture(scope="module")
+def whole_slump(tmp_path_factory):
+    """The uninterrupted slump run (its settling lasts to t = 0.40 s)."""
+    out = tmp_path_factory.mktemp("whole")
+    return out, _cli(out)
+
+
+def _same_run(whole_dir: Path, whole: dict, resumed: dict, h5: Path) -> None:
+    """The resumed run is the uninterrupted one, bit for bit: result object, frames,
+    observables."""
+    assert {k: v for k, v in resumed.items() if k not in VARYING} == \
+        {k: v for k, v in whole.items() if k not in VARYING}
+    a, b = read_run(whole_dir / h5.name), read_run(h5)
+    assert b["complete"]
+    np.testing.assert_array_equal(a["frame_steps"], b["frame_steps"])
+    for i in range(len(a["frame_steps"])):
+        for field, value in a["frame"](i).items():
+            np.testing.assert_array_equal(value, b["frame"](i)[field], err_msg=f"{field} {i}")
+    for name, series in a["observables"].items():
+        np.testing.assert_array_equal(series["value"], b["observables"][name]["value"],
+                                      err_msg=name)
+
+
+@pytest.mark.parametrize("how,after", [
+    ("kill", 1),      # t = 0.13 s: settling with the cone shut, before the rest watch
+    ("kill", 3),      # t = 0.39 s: the rest watch on (the fill at rest from 0.35 s)
+    ("sigint", 4),    # Ctrl-C at t = 0.17 s (chunks of 0.042 s): a checkpoint on the way out
+])
+def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, whole_slump,
+                                                                       how, after):
+    whole_dir, whole = whole_slump
+    assert whole["filled_to_brim"] and whole["lift_started_at_s"] > 0.35
+    out = tmp_path / "stopped"
+    proc = subprocess.run([sys.executable, "-c", PRELUDE_STOPPER, CASE, "--quiet", *SETS,
+                           "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300,
+                          env=dict(os.environ, STOP_AFTER=str(after), STOP_HOW=how))
+    h5 = out / "slump_small.h5"
+    if how == "kill":
+        assert proc.returncode == -9, proc.stderr
+    else:
+        assert proc.returncode == 130, proc.stderr
+        assert "Traceback" not in proc.stderr and "no run file yet" in proc.stderr
+        assert "--resume" in proc.stderr
+    # stopped in the prelude: a checkpoint of it and no run file at all
+    assert checkpoint_path(h5).exists() and not partial_path(h5).exists() and not h5.exists()
+    from scc_dem.output.checkpoint import read_checkpoint
+    ck = read_checkpoint(checkpoint_path(h5))
+    assert ck["scene"]["phase"] == "prelude" and 0.1 < ck["time"] < 0.40
+    assert ck["scene"]["prelude"]["state"]["watching"] == (after == 3)
+
+    res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
+                              "--resume"])
+    assert res.exit_code == 0, res.output
+    # it went on from the checkpoint (a run started over would reach the same result)
+    assert f"resuming the settling at t = {ck['time']:.3f} s" in " ".join(res.stderr.split())
+    resumed = json.loads((out / "slump_small.json").read_text())
+    _same_run(whole_dir, whole, resumed, h5)
+    assert not checkpoint_path(h5).exists()

@@ -56,6 +56,9 @@ def run_command(
         if partial_path(h5).exists():
             kept = (f"what was written so far is in {partial_path(h5)} (readable, "
                     f"complete = False)")
+        elif checkpoint_path(h5).exists():  # stopped in the prelude (the fill settling)
+            kept = ("no run file yet (the scene was still preparing its sample; the "
+                    f"checkpoint {checkpoint_path(h5)} holds it)")
         else:       # stopped while the scene filled its container: no run file yet
             kept = "nothing was written yet"
         typer.echo(f"{c.source}: interrupted{when}; {kept}. {todo}", err=True)

@@ -96,3 +96,16 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
             "step": int(engine["step"]),
             "time": float(f.attrs["time"]),
         }
+
+
+def read_checkpoint_scene(path: str | Path) -> dict[str, Any]:
+    """Only the scene state of a checkpoint (its phase, to know what a resume needs);
+    SccDemError when the file is not a readable checkpoint."""
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            if "sccdem_checkpoint" not in f.attrs:
+                raise SccDemError(f"{path}: not an sccdem checkpoint")
+            return json.loads(f["scene"].attrs["json"])
+    except (OSError, KeyError, ValueError) as err:
+        raise SccDemError(f"{path}: not a readable checkpoint ({err})") from None

@@ -11,6 +11,10 @@ interrupted (SIGINT/SIGTERM) — and holds:
   cone lift, flow-ceased watch, gate, discharge monitor), the recorder's history of
   observables and its own arrays (the V-funnel's removed elements), the wall time so far;
 - how many frames the run file held, to copy them into the resumed run's file.
+- the phase "run"; and the outcome of the scene's prelude, if it ran one (``prelude``: the
+  struck-off sample), so that a resume does not run the prelude again. A checkpoint
+  taken *in* the prelude (phase "prelude", before the run file exists) is written and
+  resumed by ``prelude.Prelude``.
 
 Chunk boundaries do not move the physics: a checkpoint taken between two chunks, resumed,
 runs the same chunks as the uninterrupted run, so the result is bit-identical on the same
@@ -20,10 +24,11 @@ another thread count sums in another order and differs in the last bits, then gr
 The random generator is drawn from only while the scene fills its container, from
 ``simulation.seed``: the resumed run draws the same fill, then the checkpoint replaces it.
 
-Resuming (``resume_from``, set by ``runner.run_case``): the scene builds itself as for a new
+Resuming (``RESUME``, set by ``runner.run_case``): the scene builds itself as for a new
 run — filling, walls, simulation, operations, recorder with a fresh run file — and
-``Recorder.run`` then loads the checkpoint and copies the frames written before it from the
-earlier partial file into the new one.
+``Recorder.run`` (or ``Recorder.run_protocol``, for a scene that runs several stages)
+then loads the checkpoint and copies the frames written before it from the earlier
+partial file into the new one.
 """
 from __future__ import annotations
 
@@ -39,8 +44,9 @@ from ..output.checkpoint import checkpoint_path, read_checkpoint, write_checkpoi
 from ..output.hdf5 import open_run_file
 from ..results import to_jsonable
 
-#: (checkpoint file, earlier run file to copy frames from) while a resumed run is set up.
-RESUME: contextvars.ContextVar[tuple[Path, Path] | None] = contextvars.ContextVar(
+#: (checkpoint file, earlier run file to copy frames from — None for a checkpoint taken in
+#: a prelude, before the run file existed) while a resumed run is set up.
+RESUME: contextvars.ContextVar[tuple[Path, Path | None] | None] = contextvars.ContextVar(
     "sccdem_resume", default=None)
 
 
@@ -49,14 +55,25 @@ def case_fingerprint(case) -> str:
     return json.dumps(to_jsonable(case.resolved()), sort_keys=True)
 
 
-class Checkpointer:
-    """Writes a recorder's simulation to ``NAME.checkpoint.h5`` between chunks (module
-    docstring); ``wrap(progress)`` is the progress callback that does it."""
+def check_case(ck: dict, checkpoint: Path, case) -> None:
+    """SccDemError unless the checkpoint ``ck`` (read from ``checkpoint``) was written for
+    ``case``."""
+    if ck["case_json"] != case_fingerprint(case):
+        raise SccDemError(f"{checkpoint}: written for another case (its resolved case "
+                          f"differs); run without --resume to start over")
 
-    def __init__(self, recorder, sim):
-        out = recorder.case.output
-        self.recorder, self.sim = recorder, sim
-        self.path = checkpoint_path(recorder.paths["h5"])
+
+class Intervals:
+    """When a checkpoint of ``sim`` is written to ``path``: between two chunks, every
+    ``output.checkpoint_interval_s`` of simulated time, every
+    ``output.checkpoint_wall_interval_s`` of wall time, and when the run is interrupted;
+    ``wrap(progress)`` is the progress callback that does it. What is written is the
+    subclass's ``write()`` (the recorded run's ``Checkpointer``, a prelude's
+    ``prelude.PreludeCheckpointer``)."""
+
+    def __init__(self, case, sim, path: Path):
+        out = case.output
+        self.sim, self.path = sim, Path(path)
         self.every_s = float(getattr(out, "checkpoint_interval_s", 0.0) or 0.0)
         self.every_wall_s = float(getattr(out, "checkpoint_wall_interval_s", 0.0) or 0.0)
         self.wall_before = 0.0          # wall time of the runs before a resume, s
@@ -82,17 +99,44 @@ class Checkpointer:
                 self.write()
         return checkpointing_progress
 
+    def written_now(self) -> None:
+        self._last_sim, self._last_wall = self.sim.time, time.perf_counter()
+        self.written += 1
+
+    def write(self) -> Path:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+def checkpoint_phase(scene: dict) -> str:
+    """"run" (the recorded run) or "prelude" (a scene's run before it: the brim-full fill's
+    settling, the rheometer's consolidation; ``prelude``) — of a checkpoint's scene state."""
+    return str(scene.get("phase", "run"))
+
+
+class Checkpointer(Intervals):
+    """Writes a recorder's simulation to ``NAME.checkpoint.h5`` between chunks (module
+    docstring); ``wrap(progress)`` is the progress callback that does it. When the scene
+    ran a prelude, its outcome (``recorder.prelude``) goes into every checkpoint, so that
+    a resume skips the prelude."""
+
+    def __init__(self, recorder, sim):
+        super().__init__(recorder.case, sim, checkpoint_path(recorder.paths["h5"]))
+        self.recorder = recorder
+
     def write(self) -> Path:
         sim, rec = self.sim, self.recorder
         engine = sim.checkpoint_state()
         engine.update({f"recorder/{k}": v for k, v in rec.checkpoint_arrays().items()})
-        scene = {"operations": operations_state(sim.operations),
+        scene = {"phase": "run", "operations": operations_state(sim.operations),
                  "history": to_jsonable(rec.history), "wall_time_s": self.wall_time()}
+        outcome = getattr(rec, "prelude", None)
+        if outcome is not None:
+            engine.update({f"prelude/{k}": v for k, v in outcome.arrays.items()})
+            scene["prelude"] = {"name": outcome.name, "values": outcome.values}
         write_checkpoint(self.path, engine, scene=scene,
                          run_file={"frames": rec.writer.frames_written},
                          case_json=case_fingerprint(rec.case), creator_version=__version__)
-        self._last_sim, self._last_wall = sim.time, time.perf_counter()
-        self.written += 1
+        self.written_now()
         return self.path
 
     def resume(self, checkpoint: Path, source: Path) -> None:
@@ -100,9 +144,11 @@ class Checkpointer:
         copy the frames it counts from ``source`` (the earlier run file) into the new one."""
         sim, rec = self.sim, self.recorder
         ck = read_checkpoint(checkpoint)
-        if ck["case_json"] != case_fingerprint(rec.case):
-            raise SccDemError(f"{checkpoint}: written for another case (its resolved case "
-                              f"differs); run without --resume to start over")
+        check_case(ck, checkpoint, rec.case)
+        if checkpoint_phase(ck["scene"]) != "run":
+            raise SccDemError(f"{checkpoint}: taken before the recorded run (phase "
+                              f"{checkpoint_phase(ck['scene'])!r}), which this scene does not "
+                              f"have; run without --resume to start over")
         try:
             load_operations_state(sim.operations, ck["scene"]["operations"])
             sim.restore_state(ck["engine"])

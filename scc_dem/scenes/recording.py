@@ -44,6 +44,9 @@ class Recorder:
             paste_layer_thickness=float(st.layer.max()) if st.n else 0.0)
         self._observables = observables
         self.history: dict[str, list] = {"time": []}
+        #: the outcome of the scene's prelude (``prelude.PreludeOutcome``), if it ran one:
+        #: the checkpoints hold it, so that a resume skips the prelude
+        self.prelude = None
         if self.fields:
             sim.attach(self._frame, every_s=out.frame_interval_s)
         sim.attach(self._observe, every_s=out.observable_interval_s)

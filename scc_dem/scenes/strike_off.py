@@ -13,9 +13,12 @@ standard's sample weighs (the packing of elements decides how many fit; the dens
 keeps the bulk density, and so ρ·g·h, the stresses that drive the flow). The factor is
 reported (``mass_scale_factor``), with the mass before it (``struck_mass_kg``) beside ρ·V.
 
-The settling runs in a simulation of its own, without a run file; the scene's run then
-starts from the struck-off sample (positions and velocities; contact history starts anew,
-the bridges re-form at once since the layers touch).
+The settling runs in a simulation of its own, without a run file: the scene's prelude
+(``prelude``), checkpointed like the run and resumed by ``--resume`` to the same struck-off
+sample, bit for bit; the sample then goes into the run's checkpoints, so a resume from one
+of those skips the settling. The scene's run starts from the struck-off sample (positions
+and velocities; contact history starts anew, the bridges re-form at once since the layers
+touch).
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .common import Elements, make_simulation, out_of_plane_thickness
+from .prelude import Prelude, PreludeOutcome
 
 #: How many times the mix's element count for the container's volume is poured in: the
 #: elements pack denser than the mix's grains (their paste layers interpenetrate and carry
@@ -50,21 +54,63 @@ class StruckSample:
     settled_top_m: float          # highest element top before the strike-off
     settled_at_s: float           # when the fill was at rest
 
+    VALUES = ("poured", "struck", "struck_mass_kg", "target_mass_kg", "mass_scale_factor",
+              "settled_top_m", "settled_at_s")
+
+    def outcome(self) -> PreludeOutcome:
+        """The sample as the prelude's outcome (for ``recorder.prelude``: the run's
+        checkpoints hold it)."""
+        e = self.elements
+        return PreludeOutcome(PRELUDE, {"position": self.positions, "velocity": self.velocities,
+                                        "radius": e.radius, "layer": e.layer, "mass": e.mass},
+                              {k: getattr(self, k) for k in self.VALUES})
+
+    @classmethod
+    def from_outcome(cls, outcome: PreludeOutcome) -> "StruckSample":
+        a, v = outcome.arrays, outcome.values
+        return cls(a["position"], a["velocity"], Elements(a["radius"], a["layer"], a["mass"]),
+                   **{k: v[k] for k in cls.VALUES})
+
+
+#: The prelude's name in the checkpoints.
+PRELUDE = "strike_off"
+
 
 def settle_and_strike_off(case, positions, elements: Elements, walls, brim: float,
                           target_mass: float, settle_time: float, sample_height: float,
                           log=None, progress=None) -> StruckSample:
-    """Settle ``elements`` (at ``positions``) in ``walls`` for ``settle_time`` s, remove those
-    whose centre is above ``brim`` (m), and scale the masses of the rest to ``target_mass``
-    (kg, within MASS_SCALE_BOUNDS)."""
+    """Settle ``elements`` (at ``positions``) in ``walls`` for ``settle_time`` s and on until
+    at rest, remove those whose centre is above ``brim`` (m), and scale the masses of the
+    rest to ``target_mass`` (kg, within MASS_SCALE_BOUNDS). Checkpointed and resumed as the
+    scene's prelude (module docstring)."""
+    prelude = Prelude(case, PRELUDE)
+    saved = prelude.saved_outcome()
+    if saved is not None:
+        struck = StruckSample.from_outcome(saved)
+        if log is not None:
+            log(f"resuming after the strike-off (from the checkpoint): {len(struck.positions)} "
+                f"elements at rest at t = {struck.settled_at_s:.2f} s, masses × "
+                f"{struck.mass_scale_factor:.3f}")
+        return struck
     sim = make_simulation(case, positions, elements, walls, sample_height=sample_height, log=log)
-    sim.run(until=settle_time, progress=progress)
+    # the loop's state: the sim.run it is in (until), whether the rest watch is on, and for
+    # how long the fill has been at rest (quiet, s); a checkpoint holds it
+    resumed = prelude.saved_state()
+    watch = resumed or {"until": float(settle_time), "watching": False, "quiet": 0.0}
+    checkpointing = prelude.start(sim, watch, progress)
+    if log is not None and resumed is not None:
+        log(f"resuming the settling at t = {sim.time:.3f} s (from the checkpoint)")
     st = sim.state
-    total, quiet = float(np.sum(st.mass)), 0.0
-    while sim.time < MAX_SETTLE_S and quiet < REST_HOLD_S:
-        sim.run(until=sim.time + 0.5 * REST_HOLD_S, progress=progress)
-        quiet = quiet + 0.5 * REST_HOLD_S if np.sqrt(2 * st.kinetic_energy() / total) < REST_SPEED \
-            else 0.0
+    total = float(np.sum(st.mass))
+    while True:
+        sim.run(until=watch["until"], progress=checkpointing)
+        if watch["watching"]:
+            at_rest = np.sqrt(2 * st.kinetic_energy() / total) < REST_SPEED
+            watch["quiet"] = watch["quiet"] + 0.5 * REST_HOLD_S if at_rest else 0.0
+        if not (sim.time < MAX_SETTLE_S and watch["quiet"] < REST_HOLD_S):
+            break
+        watch["watching"] = True
+        watch["until"] = sim.time + 0.5 * REST_HOLD_S
     z = st.position[:, -1]
     top = float(np.max(z + st.outer_radius))
     keep = z <= brim
@@ -79,8 +125,10 @@ def settle_and_strike_off(case, positions, elements: Elements, walls, brim: floa
             f"({brim * 1e3:.0f} mm; settled top {top * 1e3:.0f} mm); sample {mass:.3f} kg "
             f"against ρ·V = {target_mass:.3f} kg: masses × {applied:.3f}"
             + ("" if applied == factor else f" (needed {factor:.3f}, outside the bounds)"))
-    return StruckSample(st.position[keep].copy(), st.velocity[keep].copy(), kept, st.n,
-                        int((~keep).sum()), mass, target_mass, applied, top, sim.time)
+    struck = StruckSample(st.position[keep].copy(), st.velocity[keep].copy(), kept, st.n,
+                          int((~keep).sum()), mass, target_mass, applied, top, sim.time)
+    prelude.finish()
+    return struck
 
 
 def wants_strike_off(case) -> bool:

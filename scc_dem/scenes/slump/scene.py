@@ -4,9 +4,11 @@ The cone is filled (``geometry``), the fill settles under gravity with the cone 
 ``fill_settle_time_s``, then ``schedule.ConeLift`` raises and removes the cone and
 ``schedule.FlowCeased`` ends the run once the flow has ceased (ended_by "flow_ceased") and
 the cone is clear; otherwise it stops at fill + lift + ``max_time_s`` (ended_by
-"max_time"). Nothing is struck off: the sample keeps the mass of the cone's volume of
-concrete; ``filled_height_mm`` reports where its top settled. ``measurements`` gives the
-result keys (DESIGN.md).
+"max_time"). With ``test.strike_off`` (the default) the cone is filled to the brim first
+(``strike_off``: poured over, settled until at rest, struck off, masses scaled to ρ·V; the
+scene's prelude, checkpointed and resumed like the run) and lifted at once; without it the
+sample keeps the mix's count for the cone's volume and ``filled_height_mm`` reports where
+its top settled. ``measurements`` gives the result keys (DESIGN.md).
 """
 from __future__ import annotations
 
@@ -72,6 +74,8 @@ def run(case: Case, log=None, progress=None) -> dict:
     box_lo = (-half,) * (dim - 1) + (0.0,)
     box_hi = (half,) * (dim - 1) + (hopper_top,)
     recorder = Recorder(case, sim, KIND, box_lo, box_hi, observables=observables(geom))
+    if struck is not None:
+        recorder.prelude = struck.outcome()     # the run's checkpoints hold the sample
     ceased = FlowCeased(lift, total_mass, test.si("flow_ceased_speed_mm_s"),
                         test.flow_ceased_hold_s, every_s=case.output.observable_interval_s)
     ceased.attach(sim)

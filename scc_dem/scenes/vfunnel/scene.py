@@ -87,6 +87,8 @@ def run(case: Case, log=None, progress=None) -> dict:
     box_lo = (-half, 0.0, bottom) if dim == 3 else (-half, bottom)
     box_hi = (half, geom.depth, hopper_top) if dim == 3 else (half, hopper_top)
     recorder = FunnelRecorder(case, sim, KIND, box_lo, box_hi, observables=observables)
+    if struck is not None:
+        recorder.prelude = struck.outcome()     # the run's checkpoints hold the sample
     discharge = DischargeMonitor(geom, total_mass, test.empty_mass_fraction,
                                  test.blocked_after_s, case.output.observable_interval_s,
                                  remove=recorder.remove, gate_level=gate_level)
