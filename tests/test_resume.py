@@ -124,37 +124,52 @@ def test_a_checkpoint_of_another_case_is_refused(tmp_path):
 
 # ----------------------------------------------------------------------------- the prelude
 
-PRELUDE_STOPPER = textwrap.dedent("""
-    # the run, stopped in its prelude (the brim-full fill settling in the cone, before the
-    # run file exists): SIGKILL right after its STOP_AFTER-th prelude checkpoint, or SIGINT
-    # to itself at the end of its STOP_AFTER-th chunk of steps (STOP_HOW)
+STOPPER = textwrap.dedent("""
+    # the run, stopped in its phase STOP_PHASE ("prelude": before the run file exists, e.g.
+    # the brim-full fill settling in the cone; "run": the recorded run): SIGKILL right after
+    # that phase's STOP_AFTER-th checkpoint, or SIGINT to itself at the end of its
+    # STOP_AFTER-th chunk of steps (STOP_HOW = kill or sigint)
     import os, signal, sys
+    import scc_dem.scenes.checkpointing as ckm
     import scc_dem.scenes.prelude as pm
     from scc_dem.cli import app
-    after, how = int(os.environ["STOP_AFTER"]), os.environ["STOP_HOW"]
+    phase, after, how = os.environ["STOP_PHASE"], int(os.environ["STOP_AFTER"]), \
+        os.environ["STOP_HOW"]
     count = [0]
     if how == "kill":
-        written = pm.write_checkpoint
+        module = pm if phase == "prelude" else ckm
+        written = module.write_checkpoint
         def killing(*a, **k):
             out = written(*a, **k)
             count[0] += 1
             if count[0] >= after:
                 os.kill(os.getpid(), signal.SIGKILL)
             return out
-        pm.write_checkpoint = killing
+        module.write_checkpoint = killing
     else:
-        wrap = pm.PreludeCheckpointer.wrap
+        wrap = ckm.Intervals.wrap
         def wrapping(self, progress):
+            if isinstance(self, pm.PreludeCheckpointer) != (phase == "prelude"):
+                return wrap(self, progress)
             def interrupting(sim):
                 count[0] += 1
                 if count[0] == after:
                     os.kill(os.getpid(), signal.SIGINT)
                 return progress(sim)
             return wrap(self, interrupting)
-        pm.PreludeCheckpointer.wrap = wrapping
+        ckm.Intervals.wrap = wrapping
     sys.argv = ["sccdem", "run", *sys.argv[1:]]
     app()
 """)
+
+
+def _stop(case, sets, out: Path, phase: str, after: int, how: str = "kill"):
+    """Run ``case`` in a subprocess and stop it (``STOPPER``); the finished process."""
+    return subprocess.run([sys.executable, "-c", STOPPER, case, "--quiet", *sets,
+                           "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300,
+                          env=dict(os.environ, STOP_PHASE=phase, STOP_AFTER=str(after),
+                                   STOP_HOW=how))
 
 
 @pytest.fixture(scope="module")
@@ -190,10 +205,7 @@ def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, 
     whole_dir, whole = whole_slump
     assert whole["filled_to_brim"] and whole["lift_started_at_s"] > 0.35
     out = tmp_path / "stopped"
-    proc = subprocess.run([sys.executable, "-c", PRELUDE_STOPPER, CASE, "--quiet", *SETS,
-                           "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300,
-                          env=dict(os.environ, STOP_AFTER=str(after), STOP_HOW=how))
+    proc = _stop(CASE, SETS, out, "prelude", after, how)
     h5 = out / "slump_small.h5"
     if how == "kill":
         assert proc.returncode == -9, proc.stderr
@@ -215,4 +227,78 @@ def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, 
     assert f"resuming the settling at t = {ck['time']:.3f} s" in " ".join(res.stderr.split())
     resumed = json.loads((out / "slump_small.json").read_text())
     _same_run(whole_dir, whole, resumed, h5)
+    assert not checkpoint_path(h5).exists()
+
+
+# ----------------------------------------------------------------------------- the rheometer
+
+RHEOMETER = "cases/rheometer_N3.toml"
+#: a tiny shear box (66 elements in 2D): two stresses × two rates, 0.70 s after the prelude
+RHEO_SETS = [a for kv in ("test.box_width_diameters=10", "test.sample_height_diameters=8",
+                          "test.normal_stresses_pa=[250.0,500.0]",
+                          "test.shear_rates_per_s=[2.0,4.0]", "test.shear_travel_diameters=1",
+                          "test.consolidation_time_s=0.4", "paste.bond_alpha_0=1000",
+                          "paste.bond_alpha_1=10", "output.frame_interval_s=0.02",
+                          "output.checkpoint_interval_s=0.03")
+             for a in ("--set", kv)]
+
+
+@pytest.fixture(scope="module")
+def whole_rheometer(tmp_path_factory):
+    out = tmp_path_factory.mktemp("whole_rheometer")
+    return out, _cli(out, case=RHEOMETER, sets=RHEO_SETS)
+
+
+@pytest.mark.parametrize("phase,after,k,step,measuring", [
+    # t = 0.20 s: the prelude's consolidation (servo on, gravity off), no run file yet
+    ("prelude", 6, None, "consolidate", None),
+    # t = 0.06 s: the first shear stage, before its measuring window (its event pending)
+    ("run", 2, 0, "shear", False),
+    # t = 0.09 s: in its measuring window (the walls' impulse at its start kept)
+    ("run", 3, 0, "shear", True),
+    # t = 0.21 s: consolidating at the second normal stress
+    ("run", 7, 1, "consolidate", None),
+])
+def test_a_killed_rheometer_run_resumes_bit_identically(tmp_path, whole_rheometer,
+                                                        monkeypatch, phase, after, k, step,
+                                                        measuring):
+    from scc_dem.output.checkpoint import read_checkpoint
+    from scc_dem.scenes import checkpointing, prelude
+    whole_dir, whole = whole_rheometer
+    assert whole["ended_by"] == "protocol_done" and len(whole["flow_curve"]) == 4
+    out = tmp_path / "killed"
+    proc = _stop(RHEOMETER, RHEO_SETS, out, phase, after)
+    assert proc.returncode == -9, proc.stderr
+    h5 = out / "rheometer_N3.h5"
+    ck = read_checkpoint(checkpoint_path(h5))
+    assert ck["scene"]["phase"] == phase and partial_path(h5).exists() == (phase == "run")
+    if phase == "prelude":
+        assert ck["scene"]["prelude"]["state"]["step"] == step
+        assert "piston_servo" in ck["scene"]["operations"]
+    else:
+        proto = ck["scene"]["operations"]["shear_protocol"]
+        assert (proto["at"]["k"], proto["at"]["step"]) == (k, step)
+        if measuring is not None:
+            assert (proto["shear"]["impulse_at_measure"] is not None) == measuring
+        assert ck["scene"]["prelude"]["name"] == "consolidation"   # no second prelude
+
+    resumed_at = []          # where the resumed simulation starts: the checkpoint's time
+    start, resume = prelude.Prelude.start, checkpointing.Checkpointer.resume
+
+    def spy_start(self, sim, state, progress=None):
+        out = start(self, sim, state, progress)
+        if self.saved_state() is not None:
+            resumed_at.append(sim.time)
+        return out
+
+    def spy_resume(self, *args):
+        resume(self, *args)
+        resumed_at.append(self.sim.time)
+    monkeypatch.setattr(prelude.Prelude, "start", spy_start)
+    monkeypatch.setattr(checkpointing.Checkpointer, "resume", spy_resume)
+    res = runner.invoke(app, ["run", RHEOMETER, *RHEO_SETS, "--set", f"output.directory={out}",
+                              "--resume", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert resumed_at == [ck["time"]]
+    _same_run(whole_dir, whole, json.loads((out / "rheometer_N3.json").read_text()), h5)
     assert not checkpoint_path(h5).exists()

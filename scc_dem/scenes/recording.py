@@ -86,16 +86,31 @@ class Recorder:
         ``sccdem run --resume`` asked for it; on any exception (instability, Ctrl-C) the run
         file is closed as incomplete — readable — before the exception goes on. Returns
         (status, wall s; the runs before a resume included)."""
+        first = sim.step
+
+        def body(sim, checkpointing):
+            u = until
+            if "steps" in u:          # steps counts from the start of the run
+                u = dict(u, steps=max(0, u["steps"] - (sim.step - first)))
+            return sim.run(progress=checkpointing, **u)
+        return self.run_protocol(sim, body, progress)
+
+    def run_protocol(self, sim: Simulation, body, progress=None):
+        """``body(sim, progress)`` — a scene's protocol of several ``sim.run`` calls, each
+        given that ``progress`` — with checkpoints between chunks, and resumed from one
+        when ``sccdem run --resume`` asked for it (the simulation's operations, the
+        protocol's among them, get their state back first: the protocol goes on from the
+        ``sim.run`` it was in). On any exception the run file is closed as incomplete
+        before the exception goes on. Returns (what ``body`` returned, wall s; the runs
+        before a resume included)."""
         from .checkpointing import RESUME, Checkpointer
         ck = Checkpointer(self, sim)
         try:
             resume = RESUME.get()
             if resume is not None:
                 ck.resume(*resume)
-                if "steps" in until:          # steps counts from the start of the run
-                    until = dict(until, steps=max(0, until["steps"] - sim.step))
-            status = sim.run(progress=ck.wrap(progress), **until)
+            out = body(sim, ck.wrap(progress))
         except BaseException:
             self.abort()
             raise
-        return status, ck.wall_time()
+        return out, ck.wall_time()

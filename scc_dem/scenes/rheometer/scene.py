@@ -15,6 +15,12 @@ rate, fit.
    on the quasi-static strength τ_s(σ) (τ at the lowest rate), τ_s = c + μ_eff·σ and the
    exponent n = d ln τ_s / d ln σ (0: a yield-stress fluid, 1: purely frictional).
    docs/rheometer.md gives the method and its references.
+
+Checkpoints and ``--resume``: steps 1–2 up to the split are the scene's prelude
+(``scenes.prelude``; its outcome, the consolidated packing, goes into the run's
+checkpoints), step 3 is ``protocol.ShearProtocol``, whose state says which ``sim.run`` it
+is in; either resumes from a checkpoint to the flow curve of the uninterrupted run, bit for
+bit.
 """
 from __future__ import annotations
 
@@ -23,13 +29,16 @@ import math
 import numpy as np
 
 from ...case import Case
-from ...engine import Simulation, make_state
+from ...engine import Simulation
 from ...results import base_results
 from ..common import element_count, make_simulation, out_of_plane_thickness, sample_elements
 from ..filling import fill_container
+from ..prelude import Prelude, PreludeOutcome
 from ..recording import Recorder
 from .geometry import ShearBox
-from .schedule import PistonServo, ShearStage
+from .protocol import CONSOLIDATED, CONSOLIDATED_HOLD_S, ShearProtocol, consolidate, \
+    new_consolidation
+from .schedule import PistonServo
 
 KIND = "rheometer"
 SERVO_EVERY_STEPS = 20
@@ -40,8 +49,9 @@ RING_GAP = 0.5
 SLUMP_COLUMN_M = 0.300
 #: Piston speed limit, in √(σ_min/ρ) (the speed whose momentum flux equals the stress).
 PISTON_SPEED_FACTOR = 0.05
-#: Consolidated: the normal stress within this fraction of its target for this long (s).
-CONSOLIDATED, CONSOLIDATED_HOLD_S = 0.05, 0.05
+#: (CONSOLIDATED, CONSOLIDATED_HOLD_S, when the sample counts as consolidated: protocol.py)
+__all__ = ["CONSOLIDATED", "CONSOLIDATED_HOLD_S", "KIND", "end_time", "fit_flow_curve",
+           "run", "yield_stress_at"]
 #: Extra settling under gravity after the fill's free-fall time, s.
 SETTLE_EXTRA_S = 0.1
 #: n = d ln τ0 / d ln σ below this: a yield-stress fluid; above FRICTIONAL: frictional.
@@ -148,66 +158,41 @@ def run(case: Case, log=None, progress=None) -> dict:
     max_speed = PISTON_SPEED_FACTOR * math.sqrt(min(test.normal_stresses_pa) / rho)
     # elements of one layer against the piston (its share of contacts, for the servo's gain)
     layer = (width / d_out) if dim == 2 else area / d_out ** 2
+    mass = float(np.sum(elements.mass))
+    budget = sigma_max * area * top + mass * max_speed ** 2
 
-    # --- the fill settles under gravity in a box of one piece, then the piston consolidates
-    # it, without gravity, at the first normal stress
-    sim = make_simulation(case, positions, elements, box.consolidation_walls(top),
-                          sample_height=stiff_height, log=log)
-    sim.run(until=math.sqrt(2.0 * fill_top / g) + SETTLE_EXTRA_S, progress=progress)
-    budget = sigma_max * area * top + float(np.sum(elements.mass)) * max_speed ** 2
-    _no_gravity(sim, budget)
-    servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
-                        layer_count=layer, stiffness=paste_stiffness(sim))
-    servo.attach(sim)
-    _consolidate(sim, servo, test.consolidation_time_s, progress)
-    piston_z = _piston_height(sim, box)
+    def new_servo(sim):
+        servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
+                            layer_count=layer, stiffness=paste_stiffness(sim))
+        servo.attach(sim)
+        return servo
+
+    # --- the prelude: the fill settles under gravity in a box of one piece, then the piston
+    # consolidates it, without gravity, at the first normal stress
+    consolidated = _consolidated(case, box, positions, elements, fill_top, stiff_height,
+                                 budget, new_servo, log, progress)
+    piston_z = float(consolidated.values["piston_height_m"])
     if log:
-        log(f"consolidated at {servo.normal_stress:.0f} Pa: sample height "
+        log(f"consolidated at {consolidated.values['normal_stress_pa']:.0f} Pa: sample height "
             f"{piston_z * 1e3:.1f} mm ({piston_z / d_out:.1f} diameters), {n} elements")
 
-    # --- the split box, from the consolidated state
-    sim = _split(case, sim, box, piston_z, elements, stiff_height, budget)
-    servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
-                        layer_count=layer, stiffness=paste_stiffness(sim))
-    servo.attach(sim)
+    # --- the split box, from the consolidated state: the flow curve (protocol.py)
+    sim = _split(case, consolidated.arrays["position"], consolidated.arrays["velocity"], box,
+                 piston_z, elements, stiff_height, budget)
+    servo = new_servo(sim)
     recorder = Recorder(case, sim, KIND, (0.0,) * dim, box.bounds(top)[1],
                         observables=lambda s: {"normal_stress_pa": servo.normal_stress or 0.0})
-    points, stage = [], 0
+    recorder.prelude = consolidated          # the run's checkpoints hold the packing
+    protocol = ShearProtocol(test, servo, lambda s: _piston_height(s, box),
+                             lambda speed: budget + mass * speed ** 2, d_out, area, log=log)
+    protocol.attach(sim)
+    points, wall = recorder.run_protocol(sim, protocol.run, progress)
 
-    def shear_all(sim):
-        nonlocal stage
-        for k, sigma in enumerate(test.normal_stresses_pa):
-            servo.target = float(sigma)
-            if k > 0:
-                _consolidate(sim, servo, test.consolidation_time_s, progress)
-            sim.run(until=sim.time + test.settle_time_s, progress=progress)
-            for rate in test.shear_rates_per_s:
-                h = _piston_height(sim, box)
-                speed = rate * h * (1.0 if stage % 2 == 0 else -1.0)
-                st = ShearStage(servo, speed, test.shear_travel_diameters * d_out,
-                                test.measure_fraction)
-                st.attach(sim)
-                sim.rearm_energy_guard()
-                sim.allow_energy(budget + float(np.sum(elements.mass)) * speed ** 2)
-                sim.run(until=st.end, progress=progress)
-                st.finish(sim, area, bins=max(4, int(round(h / d_out))))
-                points.append({"normal_stress_target_pa": float(sigma),
-                               "normal_stress_pa": st.normal_stress,
-                               "shear_rate_per_s": float(rate), "shear_speed_m_s": abs(speed),
-                               "sample_height_m": h, "shear_stress_pa": st.shear_stress,
-                               "velocity_profile": st.profile})
-                if log:
-                    log(f"σ = {st.normal_stress:7.1f} Pa, γ̇ = {rate:g} 1/s: τ = "
-                        f"{st.shear_stress:7.2f} Pa")
-                stage += 1
-        return None
-
-    wall = _run_with(recorder, sim, shear_all)
     fit = fit_flow_curve(points)
     res = base_results(case, KIND, sim, wall, "protocol_done", recorder, case.simulation.seed)
     res.update({
         "box_width_m": width, "sample_height_m": piston_z, "sample_area_m2": area,
-        "bulk_density_kg_m3": float(np.sum(elements.mass)) / (area * piston_z),
+        "bulk_density_kg_m3": mass / (area * piston_z),
         "mixture_density_kg_m3": rho,
         "flow_curve": points, **fit,
     })
@@ -215,31 +200,47 @@ def run(case: Case, log=None, progress=None) -> dict:
     return res
 
 
-def _run_with(recorder, sim, body):
-    """Run ``body(sim)`` (several sim.run calls) with the run file closed as incomplete if it
-    raises; returns (status, wall seconds)."""
-    import time
-    t0 = time.perf_counter()
-    try:
-        body(sim)
-    except BaseException:
-        recorder.abort()
-        raise
-    return time.perf_counter() - t0
+#: The prelude's name in the checkpoints.
+PRELUDE = "consolidation"
 
 
-def _consolidate(sim: Simulation, servo: PistonServo, max_time: float, progress) -> None:
-    """Run the servo until the normal stress has been within CONSOLIDATED of its target for
-    CONSOLIDATED_HOLD_S, or for ``max_time`` at most."""
-    start, held_since = sim.time, None
-    chunk = CONSOLIDATED_HOLD_S / 5.0
-    while sim.time - start < max_time:
-        sim.run(until=sim.time + chunk, progress=progress)
-        ok = servo.normal_stress is not None and \
-            abs(servo.normal_stress - servo.target) <= CONSOLIDATED * servo.target
-        held_since = (held_since if held_since is not None else sim.time) if ok else None
-        if held_since is not None and sim.time - held_since >= CONSOLIDATED_HOLD_S:
-            return
+def _consolidated(case, box: ShearBox, positions, elements, fill_top: float,
+                  stiff_height: float, budget: float, new_servo, log, progress):
+    """The prelude (``scenes.prelude``: checkpointed and resumed like the run): the fill
+    settles under gravity in the box of one piece, then the servo consolidates it without
+    gravity at the first normal stress. Its outcome (a ``PreludeOutcome``): the packing
+    (position, velocity), ``piston_height_m`` and ``normal_stress_pa``."""
+    prelude = Prelude(case, PRELUDE)
+    saved = prelude.saved_outcome()
+    if saved is not None:
+        if log:
+            log("resuming after the consolidation (from the checkpoint)")
+        return saved
+    g = case.simulation.gravity_m_s2 if case.simulation.gravity_m_s2 > 0 else 9.81
+    sim = make_simulation(case, positions, elements, box.consolidation_walls(box.top),
+                          sample_height=stiff_height, log=log)
+    # the loop's state: the step ("settle", then "consolidate") and its sim.run (until)
+    resumed = prelude.saved_state()
+    at = resumed or {"step": "settle", "until": math.sqrt(2.0 * fill_top / g) + SETTLE_EXTRA_S}
+    servo = None
+    if at["step"] == "consolidate":         # resumed there: as the settling left it
+        _no_gravity(sim, budget)
+        servo = new_servo(sim)
+    checkpointing = prelude.start(sim, at, progress)
+    if log and resumed is not None:
+        log(f"resuming the {at['step']} step at t = {sim.time:.3f} s (from the checkpoint)")
+    if at["step"] == "settle":
+        sim.run(until=at["until"], progress=checkpointing)
+        _no_gravity(sim, budget)
+        servo = new_servo(sim)
+        at.update(step="consolidate", **new_consolidation(sim))
+    consolidate(sim, servo, case.test.consolidation_time_s, checkpointing, at)
+    prelude.finish()
+    st = sim.state
+    return PreludeOutcome(PRELUDE, {"position": st.position.copy(),
+                                    "velocity": st.velocity.copy()},
+                          {"piston_height_m": _piston_height(sim, box),
+                           "normal_stress_pa": servo.normal_stress})
 
 
 def paste_stiffness(sim: Simulation) -> float | None:
@@ -269,19 +270,18 @@ def _no_gravity(sim: Simulation, budget: float) -> None:
     sim.allow_energy(budget)
 
 
-def _split(case, old: Simulation, box: ShearBox, piston_z: float, elements, stiff_height,
+def _split(case, position, velocity, box: ShearBox, piston_z: float, elements, stiff_height,
            budget):
     """A new simulation in the split box from the consolidated state (positions and
     velocities; the contacts re-form at once, their springs from zero)."""
-    st = old.state
-    sim = make_simulation(case, st.position.copy(), elements,
+    sim = make_simulation(case, np.array(position, float), elements,
                           box.shear_walls(0.5 * piston_z, box.top,
                                           gap=RING_GAP * float(elements.outer_radius.min())),
                           sample_height=stiff_height)
     sim.walls.offset[[k for k, nme in enumerate(sim.walls.names) if nme == "piston"]] = \
         (0.0, 0.0, piston_z - box.top)
     sim.walls.version += 1
-    sim.state.velocity[:] = st.velocity
+    sim.state.velocity[:] = velocity
     _no_gravity(sim, budget)
     return sim
 

@@ -16,6 +16,8 @@ already follows moving walls).
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ...engine.operations import Operation
@@ -89,14 +91,15 @@ class PistonServo(Operation):
         set_wall_velocity(sim.walls, ("piston",), (self.sideways, 0.0, vz))
 
 
-class ShearStage(Operation):
+class ShearStage:
     """One point of the flow curve: the upper box (and piston) moving at ``speed`` (m/s,
     signed) for ``travel`` (m); the mean shear and normal stresses over the last
-    ``measure_fraction`` of the travel, and the velocity profile at the end."""
+    ``measure_fraction`` of the travel, and the velocity profile at the end. Not an
+    attached operation of its own: ``ShearProtocol`` holds the stage underway and saves
+    its state (``state_dict``) in a checkpoint."""
 
-    name = "shear_stage"
-    STATE = ("start", "measure_from", "end", "impulse_at_measure", "shear_stress",
-             "normal_stress", "profile")
+    STATE = ("speed", "travel", "measure_fraction", "start", "measure_from", "end",
+             "impulse_at_measure", "shear_stress", "normal_stress", "profile")
 
     def __init__(self, servo: PistonServo, speed: float, travel: float, measure_fraction: float,
                  upper=("upper_box", "piston")):
@@ -108,17 +111,47 @@ class ShearStage(Operation):
         self.normal_stress: float | None = None
         self.profile = None
 
-    def attach(self, sim) -> None:
+    def _bind(self, sim) -> None:
         self._sim = sim
         self._upper = wall_rows(sim.walls, self.upper)
         self._piston = wall_rows(sim.walls, ("piston",))
+
+    def attach(self, sim) -> None:
+        """Start the stage now: the box moves, the measurement is scheduled."""
+        self._bind(sim)
         self.start = sim.time
         duration = self.travel / abs(self.speed)
         self.end = self.start + duration
         self.measure_from = self.end - self.measure_fraction * duration
         set_wall_velocity(sim.walls, ("upper_box",), (self.speed, 0.0, 0.0))
         self.servo.sideways = self.speed
-        sim.schedule(self.measure_from, self._begin_measuring, "measure the stresses")
+        self._schedule(sim)
+
+    def _schedule(self, sim) -> None:
+        # a plain function, so the simulation does not list the stage among its operations
+        sim.schedule(self.measure_from, lambda s: self._begin_measuring(s),
+                     "measure the stresses")
+
+    def state_dict(self) -> dict:
+        out = {k: copy.deepcopy(getattr(self, k)) for k in self.STATE}
+        if self.impulse_at_measure is not None:
+            imp, t = self.impulse_at_measure
+            out["impulse_at_measure"] = [np.asarray(imp, float).tolist(), float(t)]
+        return out
+
+    @classmethod
+    def resumed(cls, servo: PistonServo, state: dict, sim) -> "ShearStage":
+        """The stage of a checkpoint, underway in ``sim`` (its measurement scheduled again:
+        the restore drops it if it had begun)."""
+        st = cls(servo, state["speed"], state["travel"], state["measure_fraction"])
+        for k in cls.STATE:
+            setattr(st, k, copy.deepcopy(state[k]))
+        if st.impulse_at_measure is not None:
+            imp, t = st.impulse_at_measure
+            st.impulse_at_measure = (np.asarray(imp, float), float(t))
+        st._bind(sim)
+        st._schedule(sim)
+        return st
 
     def _begin_measuring(self, sim) -> None:
         self.impulse_at_measure = (sim.wall_impulse.copy(), sim.time)
