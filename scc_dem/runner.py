@@ -15,7 +15,7 @@ from pathlib import Path
 from . import _numba_cache
 from .case import Case
 from .errors import RunInterrupted, SccDemError
-from .output.checkpoint import checkpoint_path, read_checkpoint_scene
+from .output.checkpoint import checkpoint_path, read_checkpoint_header
 from .output.hdf5 import partial_path
 from .progress import RunProgress
 from .results import to_jsonable
@@ -66,9 +66,10 @@ def resume_files(case: Case) -> tuple[Path, Path | None]:
     """(checkpoint, run file to copy the frames from) of an interrupted run of ``case``;
     SccDemError when there is nothing to resume. The partial run file is moved aside to
     ``NAME.resumed-from.h5`` (kept there until the resumed run has copied it, so a resume
-    killed while copying can be resumed again). A checkpoint taken in the scene's prelude
-    (``scenes.prelude``: the brim-full fill settling, before the run file exists) needs no
-    run file: (checkpoint, None)."""
+    killed while copying can be resumed again; a partial file that holds the checkpoint's
+    frames — a resumed run interrupted in its turn — replaces it). A checkpoint taken in
+    the scene's prelude (``scenes.prelude``: the brim-full fill settling, before the run
+    file exists) needs no run file: (checkpoint, None)."""
     h5 = output_paths(case)["h5"]
     ck, partial = checkpoint_path(h5), partial_path(h5)
     source = h5.with_name(f"{h5.stem}.resumed-from{h5.suffix}")
@@ -79,14 +80,25 @@ def resume_files(case: Case) -> tuple[Path, Path | None]:
         raise SccDemError(f"{ck}: no checkpoint to resume from (a checkpoint is written every "
                           f"output.checkpoint_wall_interval_s and when a run is interrupted); "
                           f"run without --resume to start over")
-    if checkpoint_phase(read_checkpoint_scene(ck)) == "prelude":
+    header = read_checkpoint_header(ck)
+    if checkpoint_phase(header["scene"]) == "prelude":
         return ck, None
-    if not source.exists():
-        if not partial.exists():
-            raise SccDemError(f"{partial}: no partial run file beside the checkpoint; run "
-                              f"without --resume to start over")
+    if partial.exists() and (not source.exists()
+                             or _frames_in(partial) >= header["run_file"].get("frames", 0)):
         os.replace(partial, source)
+    if not source.exists():
+        raise SccDemError(f"{partial}: no partial run file beside the checkpoint; run "
+                          f"without --resume to start over")
     return ck, source
+
+
+def _frames_in(path: Path) -> int:
+    """Frames a run file holds (0 when it cannot be read)."""
+    from .output import read_run
+    try:
+        return len(read_run(path)["frame_times"])
+    except SccDemError:
+        return 0
 
 
 def run_case(case: Case, quiet: bool = False, plots: bool | None = None,
@@ -106,6 +118,10 @@ def run_case(case: Case, quiet: bool = False, plots: bool | None = None,
     end = max(scene.end_time(case), 1e-9)
     with RunProgress(end, f"{case.test.kind} {case.output.name}", quiet=quiet) as bar, \
             stop_requests() as stop:
+        if resume:
+            ck = RESUME.get()[0]
+            t = read_checkpoint_header(ck)["time"]
+            bar.log(f"resuming from {ck} (t = {t:.4g} s)")
         if _numba_cache.cache_is_cold():
             bar.log(f"compiling the simulation kernels once (about 1–3 min; later runs reuse "
                     f"them from {_numba_cache.cache_dir()})")

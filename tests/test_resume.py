@@ -1,6 +1,8 @@
-"""`sccdem run --resume`: a slump run and a V-funnel run, killed (SIGKILL, a real kill of
-the process) after a checkpoint and resumed, reach the result of the uninterrupted run bit
-for bit — the result object (all but wall time and paths), the observables, every frame."""
+"""`sccdem run --resume`: slump, V-funnel and rheometer runs, killed (SIGKILL, a real kill
+of the process) or interrupted (SIGINT) after a checkpoint and resumed, reach the result of
+the uninterrupted run bit for bit — the result object (all but wall time and paths), the
+observables, every frame: in the recorded run, in the scene's prelude (the brim-full fill
+settling, the rheometer's consolidation; before the run file exists), and twice in a row."""
 import json
 import os
 import subprocess
@@ -229,6 +231,31 @@ def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, 
     _same_run(whole_dir, whole, resumed, h5)
     assert not checkpoint_path(h5).exists()
 
+
+
+def test_a_resumed_run_killed_again_resumes_again(tmp_path, whole_slump):
+    """Killed at t = 0.7 s, resumed and killed again at 1.0 s, resumed: the second resume
+    takes its frames from the newer partial file (which holds them all), not from the
+    file the first resume copied."""
+    whole_dir, whole = whole_slump
+    out = tmp_path / "twice"
+    assert _stop(CASE, SETS, out, "run", 3).returncode == -9
+    proc = subprocess.run([sys.executable, "-c", STOPPER, CASE, *SETS, "--resume",
+                           "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300,
+                          env=dict(os.environ, STOP_PHASE="run", STOP_AFTER="3", STOP_HOW="kill"))
+    assert proc.returncode == -9, proc.stderr
+    assert "resuming from" in proc.stderr and "(t = 0.7001 s)" in proc.stderr
+    h5 = out / "slump_small.h5"
+    from scc_dem.output.checkpoint import read_checkpoint
+    t = read_checkpoint(checkpoint_path(h5))["time"]
+    assert t > 0.95
+    res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
+                              "--resume"])
+    assert res.exit_code == 0, res.output
+    assert f"(t = {t:.4g} s)" in " ".join(res.stderr.split())
+    _same_run(whole_dir, whole, json.loads((out / "slump_small.json").read_text()), h5)
+    assert not h5.with_name("slump_small.resumed-from.h5").exists()
 
 # ----------------------------------------------------------------------------- the rheometer
 

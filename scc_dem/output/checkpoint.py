@@ -98,14 +98,17 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         }
 
 
-def read_checkpoint_scene(path: str | Path) -> dict[str, Any]:
-    """Only the scene state of a checkpoint (its phase, to know what a resume needs);
+def read_checkpoint_header(path: str | Path) -> dict[str, Any]:
+    """A checkpoint's small parts, without its arrays: {"scene", "run_file", "time"} (what
+    a resume needs to know before it starts: the phase, the frames the run file held);
     SccDemError when the file is not a readable checkpoint."""
     path = Path(path)
     try:
         with h5py.File(path, "r") as f:
             if "sccdem_checkpoint" not in f.attrs:
                 raise SccDemError(f"{path}: not an sccdem checkpoint")
-            return json.loads(f["scene"].attrs["json"])
+            return {"scene": json.loads(f["scene"].attrs["json"]),
+                    "run_file": {k: int(v) for k, v in f["run_file"].attrs.items()},
+                    "time": float(f.attrs["time"])}
     except (OSError, KeyError, ValueError) as err:
         raise SccDemError(f"{path}: not a readable checkpoint ({err})") from None
