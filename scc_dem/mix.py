@@ -165,6 +165,13 @@ class MixResult:
     mixture_density_kg_m3: float      # V_s ρ_s + V_pt ρ_p (air massless)
 
     @property
+    def paste_weight_share(self) -> float:
+        """β = 1 − V_s(ρ_s − ρ_p)/ρ: the share of the mixture's weight its paste carries as
+        pressure when the grains' buoyant weight is all the contacts carry (docs/model.md §6b)."""
+        buoyant = self.aggregate_fraction * (self.specific_density_kg_m3 - self.paste_density_kg_m3)
+        return min(max(1.0 - buoyant / self.mixture_density_kg_m3, 0.0), 0.99)
+
+    @property
     def total_count_per_litre(self) -> float:
         """ΣN per litre of mixture (the paper's Table 1 unit)."""
         return self.total_count_per_m3 * 1e-3
@@ -200,6 +207,7 @@ class MixResult:
             "paste_density_g_cm3": self.paste_density_kg_m3 / G_CM3,
             "paste_density_source": self.paste_density_source,
             "mixture_density_kg_m3": self.mixture_density_kg_m3,
+            "paste_weight_share": self.paste_weight_share,
             "element_density_kg_m3": self.element_density_kg_m3,
             "classes": len(self.class_diameters_m),
             "class_diameters_mm": (self.class_diameters_m / MM).tolist(),

@@ -87,6 +87,11 @@ PASTE_KEYS: tuple[Key, ...] = (
         "α_y in F_y = α_y·Cs·A, the tangential force at which a paste contact yields whatever "
         "its normal load (law two_phase_bingham; A = πR*² in 3D, thickness-consistent in 2D, "
         "docs/model.md)", NON_NEGATIVE),
+    Key("paste", "pressure_share", "float", 0.0, "",
+        "β, the share of the mixture's weight its paste carries as a pressure field instead "
+        "of the grain contacts (Terzaghi's effective stress; docs/model.md §6b); 0 = off, "
+        "the contacts carry all of it. The mix's own value, 1 − V_s(ρ_s − ρ_p)/ρ, is what "
+        "`sccdem mix` reports as paste_weight_share", Check("0 … 0.99", lambda v: 0 <= v <= 0.99)),
     Key("paste", "bridge_contact_angle_deg", "float", 0.0, "deg",
         "contact angle θ in Lian's rupture distance S_rup = h + (1 + θ/2)·V_b^(1/3) "
         "(θ in rad there); 0 = fully wetting paste", ANGLE),

@@ -29,6 +29,7 @@ def mix_rows(r: MixResult) -> list[tuple[str, str, str, str]]:
          f"{r.paste_density_kg_m3 / 1e3:.4f}", "g/cm³"),
         ("mixture density", "ρ", f"{r.mixture_density_kg_m3:.1f}", "kg/m³"),
         ("element mass per core volume", "ρ_e", f"{r.element_density_kg_m3:.1f}", "kg/m³"),
+        ("paste's share of the weight", "β", f"{r.paste_weight_share:.4f}", ""),
     ]
 
 

@@ -133,7 +133,33 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
     if log is not None:
         log(f"time step {ts.dt:.3e} s = {ts.fraction:.3f} of the critical step {ts.critical:.3e} s "
             f"(k_max {ts.stiffness:.4g} N/m, {state.n} elements, {sim_spec.dimension}D)")
-    return Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
-                      max_overlap_fraction=sim_spec.max_overlap_fraction,
-                      threads=sim_spec.threads)
+    sim = Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
+                     max_overlap_fraction=sim_spec.max_overlap_fraction,
+                     threads=sim_spec.threads)
+    attach_paste_pressure(case, sim, log)
+    return sim
+
+
+#: the paste-pressure grid's cell, in largest outer diameters: fine enough to resolve a
+#: spread a few elements thick, coarse enough that a packed cell always holds a centre
+PRESSURE_CELL_DIAMETERS = 1.5
+#: steps between two solves of the paste pressure (its field moves with the mass, slowly
+#: against a contact's period; docs/model.md §6b)
+PRESSURE_EVERY_STEPS = 10
+
+
+def attach_paste_pressure(case: Case, sim: Simulation, log=None):
+    """Attach the paste's pressure field (``paste.pressure_share`` β > 0) to ``sim``; returns
+    the operation, or None when it is off (β = 0, or the Hooke benchmark law)."""
+    share = float(case.paste.pressure_share or 0.0)
+    if share <= 0.0 or case.simulation.contact_law == "hooke":
+        return None
+    from ..paste.pressure import PastePressure
+    cell = PRESSURE_CELL_DIAMETERS * 2.0 * float(np.max(sim.state.outer_radius))
+    op = PastePressure(share, cell, every_steps=PRESSURE_EVERY_STEPS)
+    op.attach(sim)
+    if log is not None:
+        log(f"paste pressure: the paste carries {share:.3f} of the weight (grid {cell * 1e3:.2f} mm, "
+            f"every {PRESSURE_EVERY_STEPS} steps)")
+    return op
 

@@ -1,0 +1,381 @@
+"""The paste's pressure: the share of the mixture's weight that the paste carries as a fluid.
+
+Why. Fresh SCC is a saturated suspension: the grains sit in a paste that fills every void,
+and under its own weight the mixture's hydrostatic pressure is carried by that paste, not by
+grain-to-grain contacts; the contacts carry only the grains' buoyant weight (Terzaghi's
+effective stress, σ' = σ − u). A DEM assembly whose contacts carry the whole weight has a
+shear strength that grows with depth — about 0.1–0.3 × the contact pressure even when every
+contact's own tangential strength is independent of its load (frictionless, repulsive
+packings: Peyneau & Roux 2008; measured here with the rheometer scene, docs/rheometer.md) —
+and spreads as a frictional pile whatever the paste's yield stress (docs/validation.md).
+Moving the paste's share of the weight off the contacts and into a pressure field removes
+that share of the pressure-dependent strength; what is left of the strength is the paste's.
+
+Method (one code path for 2D and 3D; in 2D the grid has one cell along y):
+- a grid of cubes (squares) of side ``cell`` over the elements' centres; a cell is *paste*
+  when it holds an element's centre, or when it is a hole closed by paste on at least four
+  of its six faces (three of four in 2D);
+- the pressure head φ = p / (ρ_p g) (m) solves Laplace's equation over the paste cells — the
+  quasi-static incompressible paste: ∇·u = 0 and inertia neglected give ∇²p = ρ ∇·g = 0 —
+  with φ = 0 on a face to a cell that is not paste (the free surface, at atmospheric
+  pressure) and, on a face a wall cuts, the hydrostatic flux ∂φ/∂z = −1 (the paste presses on
+  a wall as at rest; nothing flows through it). Solved by successive over-relaxation, warm
+  started from the previous field;
+- each element whose centre is in a paste cell receives F = −β·m·g·∇φ (central differences,
+  the same face rules), β the paste's share of the weight. At rest under a free surface
+  φ = h − z, so F = β·m·g upwards: the contacts carry (1 − β) of the weight, and where the
+  surface slopes the gradient pushes the mixture down the slope — the drive of a spreading
+  yield-stress fluid (Roussel & Coussot 2005). At an open outlet φ falls to zero and the
+  gradient drives the paste out, as a fluid drains.
+
+Time integration: the field depends on where the mass is, which changes slowly against a
+contact's period; it is re-solved every ``every_steps`` steps and applied as one kick
+Δv = −β·g·∇φ·τ for the coming τ = every_steps·dt (operator splitting; the mass cancels).
+
+The kernels take plain arrays; ``PastePressure`` is the operation a scene attaches.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..engine.operations import Operation
+
+# wall kinds (walls.WALL_*; copied as literals so this module's kernels do not inline
+# walls.py's — see _numba_cache: a kernel cache is invalidated by its own file only)
+_PLANE, _SEGMENT, _CONE = 0, 1, 2
+
+# face directions of a cell: −x, +x, −y, +y, −z, +z
+_DX = (-1, 1, 0, 0, 0, 0)
+_DY = (0, 0, -1, 1, 0, 0)
+_DZ = (0, 0, 0, 0, -1, 1)
+
+
+@njit(cache=True)
+def centre_index_bounds(pos, cell):
+    """Lowest and highest cell index of the element centres along x, y, z (y = 0 in 2D)."""
+    n, dim = pos.shape
+    lo = np.zeros(3, np.int64)
+    hi = np.zeros(3, np.int64)
+    for a in range(3):
+        lo[a] = 1 << 60
+        hi[a] = -(1 << 60)
+    if dim == 2:
+        lo[1] = 0
+        hi[1] = 0
+    for i in range(n):
+        for a in range(dim):
+            ax = a if dim == 3 else (0 if a == 0 else 2)
+            k = int(math.floor(pos[i, a] / cell))
+            if k < lo[ax]:
+                lo[ax] = k
+            if k > hi[ax]:
+                hi[ax] = k
+    return lo, hi
+
+
+@njit(cache=True)
+def _cell_of(pos, i, dim, cell, lo, shape):
+    """Grid index (ix, iy, iz) of element i's centre, or (-1, -1, -1) outside the grid."""
+    ix = int(math.floor(pos[i, 0] / cell)) - lo[0]
+    if dim == 3:
+        iy = int(math.floor(pos[i, 1] / cell)) - lo[1]
+        iz = int(math.floor(pos[i, 2] / cell)) - lo[2]
+    else:
+        iy = 0
+        iz = int(math.floor(pos[i, 1] / cell)) - lo[2]
+    if ix < 0 or iy < 0 or iz < 0 or ix >= shape[0] or iy >= shape[1] or iz >= shape[2]:
+        return -1, -1, -1
+    return ix, iy, iz
+
+
+@njit(cache=True)
+def mark_paste(pos, cell, lo, shape):
+    """uint8 grid: 1 where a cell holds an element centre or is a closed hole (see module)."""
+    n, dim = pos.shape
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    held = np.zeros((nx, ny, nz), np.uint8)
+    for i in range(n):
+        ix, iy, iz = _cell_of(pos, i, dim, cell, lo, shape)
+        if ix >= 0:
+            held[ix, iy, iz] = 1
+    out = held.copy()
+    need = 4 if dim == 3 else 3
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                if held[ix, iy, iz]:
+                    continue
+                c = 0
+                for d in range(6):
+                    if dim == 2 and (d == 2 or d == 3):
+                        continue
+                    jx, jy, jz = ix + _DX[d], iy + _DY[d], iz + _DZ[d]
+                    if 0 <= jx < nx and 0 <= jy < ny and 0 <= jz < nz and held[jx, jy, jz]:
+                        c += 1
+                if c >= need:
+                    out[ix, iy, iz] = 1
+    return out
+
+
+@njit(cache=True, inline="always")
+def _orient(ax, ay, bx, by, cx, cy):
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@njit(cache=True)
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """Whether segment AB meets segment CD (touching counts)."""
+    d1 = _orient(cx, cy, dx, dy, ax, ay)
+    d2 = _orient(cx, cy, dx, dy, bx, by)
+    d3 = _orient(ax, ay, bx, by, cx, cy)
+    d4 = _orient(ax, ay, bx, by, dx, dy)
+    if ((d1 > 0.0 and d2 < 0.0) or (d1 < 0.0 and d2 > 0.0)) and \
+            ((d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)):
+        return True
+    # collinear or touching at an end: within the bounding boxes
+    for (o, px, py, qx, qy, rx, ry) in ((d1, cx, cy, dx, dy, ax, ay), (d2, cx, cy, dx, dy, bx, by),
+                                        (d3, ax, ay, bx, by, cx, cy), (d4, ax, ay, bx, by, dx, dy)):
+        if o == 0.0 and min(px, qx) <= rx <= max(px, qx) and min(py, qy) <= ry <= max(py, qy):
+            return True
+    return False
+
+
+@njit(cache=True)
+def _wall_cuts(wt, g, ox, oy, oz, ax, ay, az, bx, by, bz):
+    """Whether the wall (kind wt, geometry row g, displacement o) cuts the segment A→B."""
+    if wt == _PLANE:
+        da = (ax - ox - g[0]) * g[3] + (ay - oy - g[1]) * g[4] + (az - oz - g[2]) * g[5]
+        db = (bx - ox - g[0]) * g[3] + (by - oy - g[1]) * g[4] + (bz - oz - g[2]) * g[5]
+        return (da < 0.0) != (db < 0.0) or da < 0.0
+    if wt == _SEGMENT:
+        return _segments_cross(ax - ox, az - oz, bx - ox, bz - oz, g[0], g[1], g[2], g[3])
+    # cone: in the meridian plane (ρ, z) about the axis through (g0, g1) + offset
+    cx, cy = g[0] + ox, g[1] + oy
+    ra = math.sqrt((ax - cx) ** 2 + (ay - cy) ** 2)
+    rb = math.sqrt((bx - cx) ** 2 + (by - cy) ** 2)
+    return _segments_cross(ra, az - oz, rb, bz - oz, g[2], g[3], g[4], g[5])
+
+
+@njit(cache=True)
+def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
+    """uint8 grid of bit masks: bit d set when an active wall cuts the segment from a paste
+    cell's centre to its neighbour's across face d (−x, +x, −y, +y, −z, +z)."""
+    nx, ny, nz = paste.shape
+    mask = np.zeros((nx, ny, nz), np.uint8)
+    nw = w_type.shape[0]
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                if not paste[ix, iy, iz]:
+                    continue
+                ax = (lo[0] + ix + 0.5) * cell
+                ay = (lo[1] + iy + 0.5) * cell if dim == 3 else 0.0
+                az = (lo[2] + iz + 0.5) * cell
+                m = 0
+                for d in range(6):
+                    if dim == 2 and (d == 2 or d == 3):
+                        continue
+                    bx = ax + cell * _DX[d]
+                    by = ay + cell * _DY[d]
+                    bz = az + cell * _DZ[d]
+                    for w in range(nw):
+                        if w_active[w] and _wall_cuts(w_type[w], w_geom[w], w_offset[w, 0],
+                                                      w_offset[w, 1], w_offset[w, 2],
+                                                      ax, ay, az, bx, by, bz):
+                            m |= 1 << d
+                            break
+                mask[ix, iy, iz] = m
+    return mask
+
+
+@njit(cache=True, inline="always")
+def _neighbour_head(paste, mask, head, ix, iy, iz, d, cell):
+    """(value, kind) across face d: kind 0 paste neighbour, 1 wall (the hydrostatic ghost
+    φ_k − e_z·c), 2 free surface (the ghost −φ_k, so that φ = 0 on the face)."""
+    nx, ny, nz = paste.shape
+    if mask[ix, iy, iz] & (1 << d):
+        ez = 1.0 if d == 5 else (-1.0 if d == 4 else 0.0)
+        return head[ix, iy, iz] - ez * cell, 1
+    jx, jy, jz = ix + _DX[d], iy + _DY[d], iz + _DZ[d]
+    if 0 <= jx < nx and 0 <= jy < ny and 0 <= jz < nz and paste[jx, jy, jz]:
+        return head[jx, jy, jz], 0
+    return -head[ix, iy, iz], 2
+
+
+@njit(cache=True)
+def solve_head(paste, mask, head, cell, dim, sweeps, omega):
+    """``sweeps`` SOR sweeps of the discrete Laplace equation for the head φ (m) over the
+    paste cells, in place; φ = 0 elsewhere. Returns the largest change of the last sweep, m."""
+    nx, ny, nz = paste.shape
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                if not paste[ix, iy, iz]:
+                    head[ix, iy, iz] = 0.0
+    change = 0.0
+    for _ in range(sweeps):
+        change = 0.0
+        for ix in range(nx):
+            for iy in range(ny):
+                for iz in range(nz):
+                    if not paste[ix, iy, iz]:
+                        continue
+                    s = 0.0
+                    den = 0.0
+                    for d in range(6):
+                        if dim == 2 and (d == 2 or d == 3):
+                            continue
+                        v, kind = _neighbour_head(paste, mask, head, ix, iy, iz, d, cell)
+                        if kind == 0:
+                            s += v
+                            den += 1.0
+                        elif kind == 1:
+                            s += v - head[ix, iy, iz]     # −e_z·c: the hydrostatic flux
+                        else:
+                            den += 2.0
+                    new = s / den if den > 0.0 else 0.0
+                    old = head[ix, iy, iz]
+                    val = old + omega * (new - old)
+                    head[ix, iy, iz] = val
+                    if abs(val - old) > change:
+                        change = abs(val - old)
+    return change
+
+
+@njit(cache=True)
+def head_gradient(paste, mask, head, ix, iy, iz, cell, dim):
+    """∇φ at a paste cell by central differences with the face rules (dimensionless)."""
+    gx = 0.0
+    gy = 0.0
+    gz = 0.0
+    p, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 1, cell)
+    m, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 0, cell)
+    gx = (p - m) / (2.0 * cell)
+    if dim == 3:
+        p, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 3, cell)
+        m, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 2, cell)
+        gy = (p - m) / (2.0 * cell)
+    p, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 5, cell)
+    m, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 4, cell)
+    gz = (p - m) / (2.0 * cell)
+    return gx, gy, gz
+
+
+@njit(cache=True)
+def pressure_kick(pos, vel, paste, mask, head, cell, lo, dv_per_grad):
+    """v −= dv_per_grad·∇φ for every element whose centre is in a paste cell
+    (dv_per_grad = β·g·τ, m/s). Returns how many elements were kicked."""
+    n, dim = pos.shape
+    shape = np.array(paste.shape, np.int64)
+    kicked = 0
+    for i in range(n):
+        ix, iy, iz = _cell_of(pos, i, dim, cell, lo, shape)
+        if ix < 0 or not paste[ix, iy, iz]:
+            continue
+        gx, gy, gz = head_gradient(paste, mask, head, ix, iy, iz, cell, dim)
+        vel[i, 0] -= dv_per_grad * gx
+        if dim == 3:
+            vel[i, 1] -= dv_per_grad * gy
+            vel[i, 2] -= dv_per_grad * gz
+        else:
+            vel[i, 1] -= dv_per_grad * gz
+        kicked += 1
+    return kicked
+
+
+def element_forces(pos, paste, mask, head, cell, lo, share_g, mass):
+    """The pressure force on each element, N (for tests and diagnostics): −β·m·g·∇φ."""
+    vel = np.zeros_like(pos)
+    pressure_kick(pos, vel, paste, mask, head, cell, np.asarray(lo, np.int64), share_g)
+    return vel * mass[:, None]
+
+
+class PastePressure(Operation):
+    """Attach to a Simulation: the paste carries ``share`` of the weight as a pressure field
+    (module docstring). ``cell`` (m) is the grid's side; ``every_steps`` how often the field
+    is re-solved and applied; ``sweeps`` the SOR sweeps per re-solve after the first
+    (``first_sweeps``)."""
+
+    name = "paste_pressure"
+
+    def __init__(self, share: float, cell: float, every_steps: int = 10, sweeps: int = 20,
+                 first_sweeps: int = 400, omega: float = 1.8):
+        if not 0.0 <= share < 1.0:
+            raise ValueError(f"paste pressure share must be in [0, 1), got {share}")
+        if cell <= 0.0:
+            raise ValueError("paste pressure cell must be positive")
+        self.share = float(share)
+        self.cell = float(cell)
+        self.every = max(1, int(every_steps))
+        self.sweeps = int(sweeps)
+        self.first_sweeps = int(first_sweeps)
+        self.omega = float(omega)
+        self.lo = np.zeros(3, np.int64)
+        self.head = np.zeros((0, 0, 0))
+        self.paste = np.zeros((0, 0, 0), np.uint8)
+        self.mask = np.zeros((0, 0, 0), np.uint8)
+        self.solves = 0
+        self.last_change = 0.0
+        self._sim = None
+
+    def attach(self, sim) -> None:
+        g = np.asarray(sim.gravity3, float)
+        if g[0] != 0.0 or g[1] != 0.0 or g[2] > 0.0:
+            raise ValueError("the paste pressure needs gravity along −z")
+        self._g = float(-g[2])
+        self._sim = sim
+        sim.attach(self._apply, every_steps=self.every)
+
+    # ---- the field ----
+    def update(self, sim) -> None:
+        """Re-grid the paste cells, find the wall faces, re-solve the head."""
+        s = sim.state
+        if s.n == 0:
+            self.head = np.zeros((0, 0, 0))
+            return
+        lo, hi = centre_index_bounds(s.position, self.cell)
+        shape = hi - lo + 1
+        head = np.zeros(tuple(int(v) for v in shape))
+        if self.head.size:                              # warm start: carry the overlap over
+            a = np.maximum(lo, self.lo)
+            b = np.minimum(hi, self.lo + np.array(self.head.shape) - 1)
+            if np.all(b >= a):
+                dst = tuple(slice(int(a[k] - lo[k]), int(b[k] - lo[k] + 1)) for k in range(3))
+                src = tuple(slice(int(a[k] - self.lo[k]), int(b[k] - self.lo[k] + 1)) for k in range(3))
+                head[dst] = self.head[src]
+        self.lo = lo
+        self.paste = mark_paste(s.position, self.cell, lo, shape)
+        w = sim.walls
+        if len(w):
+            wt, wg, wo, wa = w.type, w.geom, w.offset, w.active
+        else:
+            wt, wg, wo, wa = (np.zeros(0, np.int64), np.zeros((0, 6)), np.zeros((0, 3)),
+                              np.zeros(0, np.uint8))
+        self.mask = wall_faces(self.paste, self.cell, lo, s.dimension, wt, wg, wo, wa)
+        sweeps = self.first_sweeps if self.solves == 0 else self.sweeps
+        self.last_change = float(solve_head(self.paste, self.mask, head, self.cell, s.dimension,
+                                            sweeps, self.omega))
+        self.head = head
+        self.solves += 1
+
+    def _apply(self, snap) -> None:
+        sim = self._sim
+        if self.share == 0.0 or self._g == 0.0:
+            return
+        self.update(sim)
+        if self.head.size:
+            pressure_kick(sim.state.position, sim.state.velocity, self.paste, self.mask,
+                          self.head, self.cell, self.lo, self.share * self._g * self.every * sim.dt)
+
+    # ---- checkpoints ----
+    def state_dict(self) -> dict:
+        return {"lo": [int(v) for v in self.lo], "shape": list(self.head.shape),
+                "head": self.head.ravel().tolist(), "solves": int(self.solves)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.lo = np.asarray(state["lo"], np.int64)
+        self.head = np.asarray(state["head"], float).reshape(tuple(state["shape"]))
+        self.solves = int(state["solves"])
