@@ -25,6 +25,10 @@ from .scenes.recording import output_paths
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: A second SIGINT/SIGTERM during a run stops it at once. A sweep's worker process sets
+#: this False: there the sweep's process decides, and kills the worker if it must wait no
+#: longer (``sweep.run``).
+SECOND_SIGNAL_STOPS_AT_ONCE = True
 
 
 @contextmanager
@@ -32,7 +36,8 @@ def stop_requests():
     """While the block runs, SIGINT (Ctrl-C) and SIGTERM only *ask* the run to stop: the
     returned list gets the signal's name, and the run stops at the end of its current chunk of
     steps (``RunInterrupted`` from the progress callback), with the run file closed as
-    incomplete. A second signal stops at once (KeyboardInterrupt). Outside the main thread
+    incomplete. A second signal stops at once (KeyboardInterrupt; not in a sweep's worker
+    process, ``SECOND_SIGNAL_STOPS_AT_ONCE``). Outside the main thread
     (a sweep's worker threads) signals cannot be caught and nothing changes."""
     requested: list[str] = []
     if threading.current_thread() is not threading.main_thread():
@@ -41,10 +46,13 @@ def stop_requests():
 
     def ask(signum, frame):
         if requested:
-            raise KeyboardInterrupt
+            if SECOND_SIGNAL_STOPS_AT_ONCE:
+                raise KeyboardInterrupt
+            return
         requested.append(signal.Signals(signum).name)
-        os.write(2, b"\nstopping at the end of the current chunk of steps "
-                    b"(Ctrl-C again: stop at once)\n")
+        if SECOND_SIGNAL_STOPS_AT_ONCE:     # (a sweep's worker: its sweep tells the user)
+            os.write(2, b"\nstopping at the end of the current chunk of steps "
+                        b"(Ctrl-C again: stop at once)\n")
 
     previous = {sig: signal.signal(sig, ask) for sig in STOP_SIGNALS}
     try:

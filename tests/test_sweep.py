@@ -1,8 +1,11 @@
 """Sweeps (scc_dem.sweep, ``sccdem sweep``): list parsing, the product of several lists,
 validation before anything runs, the CSV, --jobs 2 against --jobs 1, failing variants,
-and the Dask path against a LocalCluster — on tiny settle scenes (32 grains, ≤ 60 steps)."""
+the Dask path against a LocalCluster, and stopping (SIGTERM/SIGINT to a --jobs 2 sweep: no
+worker left, the finished results kept; an interrupted study or calibrate) — on tiny
+settle scenes (32 grains, ≤ 60 steps, or run until stopped)."""
 import csv
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -298,3 +301,124 @@ def test_a_dead_worker_fails_its_variants_only(monkeypatch, tmp_path):
     assert [o.ok for o in outcomes] == [True, False, False]
     assert outcomes[0].result == {"mean_height_m": 1.0}
     assert "worker process ended" in outcomes[1].error
+
+
+# ----------------------------------------------------------------------------- stopping
+
+
+def _descendants(pid: int) -> list[int]:
+    """The process ids below ``pid`` (psutil if installed, else /proc's parent links)."""
+    try:
+        import psutil
+        return [p.pid for p in psutil.Process(pid).children(recursive=True)]
+    except ImportError:
+        parents = {}
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            parents[int(stat.parent.name)] = int(fields[1])
+        out, todo = [], [pid]
+        while todo:
+            kids = [c for c, p in parents.items() if p == todo.pop()]
+            out += kids
+            todo += kids
+        return out
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie waiting to be reaped."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGINT"])
+def test_a_stopped_jobs_2_sweep_stops_its_workers_and_keeps_what_finished(tmp_path, how):
+    """`sccdem sweep --jobs 2` (a real subprocess) sent SIGTERM (or SIGINT, to it alone: the
+    sweep stops its workers itself) while two variants run and one has finished: exit 130,
+    no worker process left, the CSV holds the finished variant's results, the two under
+    way stopped with a checkpoint."""
+    import signal
+    import subprocess
+    import time
+    steps = [300, 100_000_000, 100_000_001]          # the last two run until stopped
+    args = sweep_args(tmp_path, "test.steps=" + ",".join(map(str, steps)),
+                      "output.frame_interval_s=0.002")
+    proc = subprocess.Popen([sys.executable, "-m", "scc_dem", *args, "--jobs", "2",
+                             "--no-plot"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    names = [f"bench_settle__steps={s}" for s in steps]
+    try:
+        t0 = time.monotonic()
+        while not ((tmp_path / f"{names[0]}.h5").exists()
+                   and all((tmp_path / f"{n}.partial.h5").exists() for n in names[1:])):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() - t0 < 180, "the variants did not start"
+            time.sleep(0.2)
+        time.sleep(0.5)
+        children = _descendants(proc.pid)
+        assert len(children) >= 2                  # the two workers (and a resource tracker)
+        proc.send_signal(getattr(signal, how))
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert f"interrupted ({how}): 1 of 3 finished, 2 stopped under way" in " ".join(err.split())
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in children if _alive(p)], "worker processes outlived the sweep"
+    table = read_csv(tmp_path / "bench_settle_sweep.csv")
+    col = {name: i for i, name in enumerate(table[0])}
+    rows = {r[col["name"]]: r for r in table[1:]}
+    assert rows[names[0]][col["error"]] == "" and rows[names[0]][col["steps"]] == "300"
+    for n in names[1:]:
+        assert rows[n][col["error"]].startswith("interrupted")
+        assert (tmp_path / f"{n}.checkpoint.h5").exists()
+        assert (tmp_path / f"{n}.partial.h5").exists() and not (tmp_path / f"{n}.h5").exists()
+
+
+def test_an_interrupted_study_or_calibrate_keeps_its_finished_runs(monkeypatch, tmp_path):
+    """The first run finishes, the second is interrupted (a checkpoint kept): study writes
+    the per-run CSV with the finished run and exits 130, calibrate says how many runs
+    finished and exits 130; no traceback, no report."""
+    from scc_dem.errors import RunInterrupted
+    calls = []
+
+    def first_then_stop(case):
+        calls.append(case.output.name)
+        if len(calls) == 1:
+            return {"spread_diameter_mm": 250.0, "ended_by": "flow_ceased"}, None, 0.1
+        raise RunInterrupted("SIGTERM at step 100 (t = 0.01 s)")
+    monkeypatch.setattr(sweep_run, "run_variant", first_then_stop)
+    small = ROOT / "cases" / "slump_small.toml"
+    res = invoke("study", small, "--vary", "simulation.time_step_safety=0.1,0.2,0.4",
+                 "--set", f"output.directory={tmp_path}", "--quiet")
+    assert res.exit_code == 130, res.output
+    assert "Traceback" not in res.output and "no report written" in res.stderr
+    assert "1 of 3 finished, 1 stopped under way" in " ".join(res.stderr.split())
+    table = read_csv(tmp_path / "slump_small_study_runs.csv")
+    col = {name: i for i, name in enumerate(table[0])}
+    assert [r[col["error"]][:11] for r in table[1:]] == ["", "interrupted", "not run: th"]
+    assert table[1][col["spread_diameter_mm"]] == "250.0"
+    assert not (tmp_path / "slump_small_study.json").exists()
+
+    calls.clear()
+    data = tmp_path / "measured.csv"
+    data.write_text("characteristic_stress_pa,spread_diameter_mm\n22,240\n")
+    res = invoke("calibrate", small, data, "--fit", "paste.bond_alpha_1", "--bounds",
+                 "paste.bond_alpha_1=20:40", "--grid", "3", "--jobs", "1",
+                 "--set", f"output.directory={tmp_path}", "--quiet")
+    assert res.exit_code == 130, res.output
+    assert "Traceback" not in res.output
+    assert "interrupted (SIGTERM" in res.stderr and "after 1 runs" in res.stderr
+    assert not (tmp_path / "slump_small_calibrate.json").exists()

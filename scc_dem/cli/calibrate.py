@@ -70,6 +70,7 @@ def calibrate_command(
     docs/calibrate.md has the method.
     """
     from .. import calibrate as cal
+    from .. import sweep as sw
     if jobs is not None and scheduler is not None:
         raise SccDemError("--jobs and --scheduler exclude each other: the cluster's workers "
                           "decide how many runs go at once")
@@ -79,8 +80,11 @@ def calibrate_command(
     sigmas = cal.parse_sigmas(sigma)
     rows = cal.read_measurements(data)
     failed: list[str] = []
+    finished = [0]
 
     def on_done(outcome, done, total):
+        if outcome.error != sw.INTERRUPTED:
+            finished[0] += 1
         if not outcome.ok:
             failed.append(f"{outcome.variant.name}: {(outcome.error.splitlines() or [''])[0]}")
             if not quiet:
@@ -98,10 +102,13 @@ def calibrate_command(
                        f"({runs} runs; {so_far} points so far)", err=True)
 
     try:
-        result = cal.fit(params, rows, model, sigma=sigmas, grid=grid, refine=refine,
-                         step=step, on_batch=on_batch)
-    except KeyboardInterrupt:
-        typer.echo(f"calibrate {case}: interrupted; no report written", err=True)
+        with sw.stop_signals():      # SIGTERM between batches, too: the message, exit 130
+            result = cal.fit(params, rows, model, sigma=sigmas, grid=grid, refine=refine,
+                             step=step, on_batch=on_batch)
+    except KeyboardInterrupt as err:
+        signal_name = getattr(err, "signal_name", None) or str(err) or "SIGINT"
+        typer.echo(f"calibrate {case}: interrupted ({signal_name}) after {finished[0]} runs "
+                   f"(their run files stay in {model.run_dir}); no report written", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     extra = {"case": str(case), "data": str(data), "seeds": list(model.seeds),
              "runs_directory": str(model.run_dir)}

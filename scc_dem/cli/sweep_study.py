@@ -25,7 +25,8 @@ def _sweep_progress(outcome, done: int, total: int) -> None:
                    f"{outcome.wall_time_s:.1f} s)", err=True)
     else:
         first, *rest = outcome.error.splitlines() or [""]
-        typer.echo(f"{head}failed: {first}", err=True)
+        typer.echo(f"{head}{'' if first.startswith('interrupted') else 'failed: '}{first}",
+                   err=True)
         for line in rest:
             typer.echo(f"    {line}", err=True)
 
@@ -83,9 +84,12 @@ def sweep_command(
     try:
         outcomes = sw.run_variants(plan.variants, jobs=jobs or 1, scheduler=scheduler,
                                    on_done=on_done)
-    except KeyboardInterrupt:
-        typer.echo(f"sweep {plan.source}: interrupted; the run files of finished variants "
-                   f"stay, no CSV written", err=True)
+    except sw.SweepInterrupted as stop:
+        csv_file = sw.write_csv(plan, sw.with_unfinished(plan.variants, stop.outcomes),
+                                csv_path)
+        typer.echo(f"sweep {plan.source}: interrupted ({stop.signal_name}): "
+                   f"{sw.interrupted_summary(stop.outcomes)}; the finished variants' rows are "
+                   f"in {csv_file}, their run files stay", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     written = [sw.write_csv(plan, outcomes, csv_path)]
     if plot:
@@ -202,10 +206,14 @@ def study_command(
     try:
         outcomes = sw.run_variants(plan.sweep.variants, jobs=jobs or 1, scheduler=scheduler,
                                    on_done=None if quiet else _study_progress)
-    except KeyboardInterrupt:
-        typer.echo(f"study {plan.sweep.source}: interrupted; the finished runs' files stay, "
-                   f"no report written", err=True)
-        raise typer.Exit(130) from None
+    except sw.SweepInterrupted as stop:
+        runs_csv = sw.write_csv(plan.sweep, sw.with_unfinished(plan.sweep.variants,
+                                                               stop.outcomes),
+                                csv_path.with_name(csv_path.stem + "_runs.csv"))
+        typer.echo(f"study {plan.sweep.source}: interrupted ({stop.signal_name}): runs "
+                   f"{sw.interrupted_summary(stop.outcomes)}; the finished runs are in "
+                   f"{runs_csv}, their run files stay; no report written", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     study = st.summarise(plan, outcomes)
     written = [st.write_csv(study, csv_path),
                st.write_json(study, csv_path.with_suffix(".json")),

@@ -24,7 +24,9 @@ The steps, each a function so that other front ends (a notebook, a script, ``stu
    variant that fails with an ``SccDemError`` becomes an :class:`Outcome` with ``error``
    set and the others go on; when a local worker process dies (killed, out of memory),
    the variants not finished by then fail that way too. A bug (any other exception) still
-   raises.
+   raises. SIGINT or SIGTERM stops the sweep (``SweepInterrupted``, with the outcomes so
+   far): the runs under way stop with a checkpoint, none starts after, and the worker
+   processes are stopped — none outlives the sweep (``run.py``'s docstring).
 3. :func:`write_csv` writes one row per variant: the swept keys first, then every scalar
    result key, then ``name`` and ``error`` (empty when the variant ran).
    :func:`plot_sweep_if_useful` draws D/D0 and H_s/H0 against the swept value
@@ -35,10 +37,13 @@ from .plan import (MAX_NAME_LENGTH, Axis, SweepPlan, Variant, parse_sets, plan_s
                    split_values)
 from .report import (SCALARS, _cell, check_csv_path, json_records, plot_sweep_if_useful,
                      result_columns, rows, write_csv)
-from .run import (DASK_CONNECT_TIMEOUT_S, WORKER_DIED, Outcome, dask_client, run_variant,
-                  run_variants)
+from .run import (DASK_CONNECT_TIMEOUT_S, INTERRUPTED, NOT_STARTED, STOP_GRACE_S, WORKER_DIED,
+                  Outcome, SweepInterrupted, dask_client, interrupted_summary, run_variant,
+                  run_variants, stop_signals, with_unfinished)
 
 __all__ = ["MAX_NAME_LENGTH", "Axis", "SweepPlan", "Variant", "parse_sets", "plan_sweep",
            "split_values", "SCALARS", "check_csv_path", "json_records", "plot_sweep_if_useful",
-           "result_columns", "rows", "write_csv", "DASK_CONNECT_TIMEOUT_S", "WORKER_DIED",
-           "Outcome", "dask_client", "run_variant", "run_variants"]
+           "result_columns", "rows", "write_csv", "DASK_CONNECT_TIMEOUT_S", "INTERRUPTED",
+           "NOT_STARTED", "STOP_GRACE_S", "WORKER_DIED", "Outcome", "SweepInterrupted",
+           "dask_client", "interrupted_summary", "run_variant", "run_variants",
+           "stop_signals", "with_unfinished"]
