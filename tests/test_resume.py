@@ -257,6 +257,28 @@ def test_a_resumed_run_killed_again_resumes_again(tmp_path, whole_slump):
     _same_run(whole_dir, whole, json.loads((out / "slump_small.json").read_text()), h5)
     assert not h5.with_name("slump_small.resumed-from.h5").exists()
 
+
+def test_a_checkpoint_without_the_struck_off_sample_settles_again(tmp_path, whole_slump):
+    """A checkpoint of the recorded run written before the run's checkpoints held the
+    prelude's outcome: the resume settles the fill again — writing no checkpoint over the
+    one it resumes (SETS asks for one every 0.1 s) — and reaches the same result."""
+    import h5py
+    whole_dir, whole = whole_slump
+    out = tmp_path / "old"
+    assert _stop(CASE, SETS, out, "run", 3).returncode == -9
+    h5 = out / "slump_small.h5"
+    with h5py.File(checkpoint_path(h5), "r+") as f:      # as an earlier version wrote it
+        del f["engine/prelude"]
+        scene = json.loads(f["scene"].attrs["json"])
+        del scene["prelude"]
+        f["scene"].attrs["json"] = json.dumps(scene)
+    res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
+                              "--resume"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.stderr.split())
+    assert "resuming after the strike-off" not in text and "struck off" in text
+    _same_run(whole_dir, whole, json.loads((out / "slump_small.json").read_text()), h5)
+
 # ----------------------------------------------------------------------------- the rheometer
 
 RHEOMETER = "cases/rheometer_N3.toml"

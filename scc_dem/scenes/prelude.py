@@ -98,7 +98,9 @@ class Prelude:
         """Checkpoint ``sim`` (with its operations) and ``state`` — the loop's state, a
         dict the scene keeps up to date — from now on; when resuming in the prelude, first
         load the checkpoint into ``sim`` and its operations (built and attached as they
-        were then). Returns the progress callback for the prelude's ``sim.run`` calls."""
+        were then). Returns the progress callback for the prelude's ``sim.run`` calls
+        (``progress`` itself when resuming a checkpoint of the recorded run without the
+        prelude's outcome: the prelude runs again and writes no checkpoint over it)."""
         self.state = state
         if self._phase() == "prelude":
             try:
@@ -107,6 +109,10 @@ class Prelude:
             except (KeyError, ValueError) as err:
                 raise SccDemError(f"{self._ck_path}: does not fit this run ({err}); run "
                                   f"without --resume to start over") from None
+        if self._phase() == "run":
+            # run again on the way to a checkpoint of the recorded run that lacks the
+            # outcome (written by an earlier version): its own checkpoints would replace it
+            return progress
         self.checkpointer = PreludeCheckpointer(self, sim)
         if self._phase() == "prelude":
             self.checkpointer.wall_before = float(self._ck["scene"].get("wall_time_s", 0.0))
