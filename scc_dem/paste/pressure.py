@@ -206,51 +206,89 @@ def _neighbour_head(paste, mask, head, ix, iy, iz, d, cell):
 
 
 @njit(cache=True)
-def solve_head(paste, mask, head, cell, dim, sweeps, omega):
-    """``sweeps`` SOR sweeps of the discrete Laplace equation for the head φ (m) over the
-    paste cells, in place; φ = 0 elsewhere. Returns the largest change of the last sweep, m."""
+def _stencil(paste, mask, cell, dim):
+    """The paste cells as a compact list: their flat grid index, each face's neighbour (its
+    place in the list, −1 for none), the constant the wall faces add (Σ −e_z·c) and the
+    diagonal weight (paste faces + 2 × free-surface faces) of the discrete Laplacian."""
     nx, ny, nz = paste.shape
+    place = -np.ones(nx * ny * nz, np.int64)
+    count = 0
     for ix in range(nx):
         for iy in range(ny):
             for iz in range(nz):
-                if not paste[ix, iy, iz]:
-                    head[ix, iy, iz] = 0.0
+                if paste[ix, iy, iz]:
+                    place[(ix * ny + iy) * nz + iz] = count
+                    count += 1
+    flat = np.empty(count, np.int64)
+    nbr = -np.ones((count, 6), np.int64)
+    kind = np.zeros((count, 6), np.int8)     # 0 paste, 1 wall, 2 free surface, 3 no face (2D y)
+    const = np.zeros(count)
+    diag = np.zeros(count)
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                f = (ix * ny + iy) * nz + iz
+                p = place[f]
+                if p < 0:
+                    continue
+                flat[p] = f
+                for d in range(6):
+                    if dim == 2 and (d == 2 or d == 3):
+                        kind[p, d] = 3
+                        continue
+                    if mask[ix, iy, iz] & (1 << d):
+                        kind[p, d] = 1
+                        const[p] -= _DZ[d] * cell
+                        continue
+                    jx, jy, jz = ix + _DX[d], iy + _DY[d], iz + _DZ[d]
+                    if 0 <= jx < nx and 0 <= jy < ny and 0 <= jz < nz and paste[jx, jy, jz]:
+                        nbr[p, d] = place[(jx * ny + jy) * nz + jz]
+                        diag[p] += 1.0
+                    else:
+                        kind[p, d] = 2
+                        diag[p] += 2.0
+    return flat, nbr, kind, const, diag
+
+
+@njit(cache=True)
+def solve_head(paste, mask, head, cell, dim, sweeps, omega):
+    """``sweeps`` SOR sweeps of the discrete Laplace equation for the head φ (m) over the
+    paste cells, in place (warm start: ``head`` as given); φ = 0 elsewhere. Returns the
+    largest change of the last sweep, m."""
+    flat, nbr, kind, const, diag = _stencil(paste, mask, cell, dim)
+    h = head.ravel()
+    n = flat.shape[0]
+    hc = np.empty(n)
+    for p in range(n):
+        hc[p] = h[flat[p]]
     change = 0.0
     for _ in range(sweeps):
         change = 0.0
-        for ix in range(nx):
-            for iy in range(ny):
-                for iz in range(nz):
-                    if not paste[ix, iy, iz]:
-                        continue
-                    s = 0.0
-                    den = 0.0
-                    for d in range(6):
-                        if dim == 2 and (d == 2 or d == 3):
-                            continue
-                        v, kind = _neighbour_head(paste, mask, head, ix, iy, iz, d, cell)
-                        if kind == 0:
-                            s += v
-                            den += 1.0
-                        elif kind == 1:
-                            s += v - head[ix, iy, iz]     # −e_z·c: the hydrostatic flux
-                        else:
-                            den += 2.0
-                    new = s / den if den > 0.0 else 0.0
-                    old = head[ix, iy, iz]
-                    val = old + omega * (new - old)
-                    head[ix, iy, iz] = val
-                    if abs(val - old) > change:
-                        change = abs(val - old)
+        for p in range(n):
+            if diag[p] == 0.0:
+                new = 0.0
+            else:
+                s = const[p]
+                for d in range(6):
+                    q = nbr[p, d]
+                    if q >= 0:
+                        s += hc[q]
+                new = s / diag[p]
+            old = hc[p]
+            val = old + omega * (new - old)
+            hc[p] = val
+            if abs(val - old) > change:
+                change = abs(val - old)
+    h[:] = 0.0
+    for p in range(n):
+        h[flat[p]] = hc[p]
     return change
 
 
 @njit(cache=True)
 def head_gradient(paste, mask, head, ix, iy, iz, cell, dim):
     """∇φ at a paste cell by central differences with the face rules (dimensionless)."""
-    gx = 0.0
     gy = 0.0
-    gz = 0.0
     p, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 1, cell)
     m, _ = _neighbour_head(paste, mask, head, ix, iy, iz, 0, cell)
     gx = (p - m) / (2.0 * cell)
@@ -267,21 +305,31 @@ def head_gradient(paste, mask, head, ix, iy, iz, cell, dim):
 @njit(cache=True)
 def pressure_kick(pos, vel, paste, mask, head, cell, lo, dv_per_grad):
     """v −= dv_per_grad·∇φ for every element whose centre is in a paste cell
-    (dv_per_grad = β·g·τ, m/s). Returns how many elements were kicked."""
+    (dv_per_grad = β·g·τ, m/s). The gradient is taken once per cell. Returns how many
+    elements were kicked."""
     n, dim = pos.shape
+    nx, ny, nz = paste.shape
     shape = np.array(paste.shape, np.int64)
+    grad = np.zeros((nx, ny, nz, 3))
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                if paste[ix, iy, iz]:
+                    gx, gy, gz = head_gradient(paste, mask, head, ix, iy, iz, cell, dim)
+                    grad[ix, iy, iz, 0] = dv_per_grad * gx
+                    grad[ix, iy, iz, 1] = dv_per_grad * gy
+                    grad[ix, iy, iz, 2] = dv_per_grad * gz
     kicked = 0
     for i in range(n):
         ix, iy, iz = _cell_of(pos, i, dim, cell, lo, shape)
         if ix < 0 or not paste[ix, iy, iz]:
             continue
-        gx, gy, gz = head_gradient(paste, mask, head, ix, iy, iz, cell, dim)
-        vel[i, 0] -= dv_per_grad * gx
+        vel[i, 0] -= grad[ix, iy, iz, 0]
         if dim == 3:
-            vel[i, 1] -= dv_per_grad * gy
-            vel[i, 2] -= dv_per_grad * gz
+            vel[i, 1] -= grad[ix, iy, iz, 1]
+            vel[i, 2] -= grad[ix, iy, iz, 2]
         else:
-            vel[i, 1] -= dv_per_grad * gz
+            vel[i, 1] -= grad[ix, iy, iz, 2]
         kicked += 1
     return kicked
 
