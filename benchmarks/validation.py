@@ -62,6 +62,8 @@ def main(argv=None) -> int:
     base = [f"simulation.dimension={a.dim}", f"simulation.coarse_grain={a.coarse_grain:g}",
             *a.set]
     seeds = [int(s) for s in a.seeds.split(",")]
+    share = next((float(x.split("=", 1)[1]) for x in a.set
+                  if x.startswith("paste.pressure_share=")), 0.0)
     rows = []
     for p in a.pastes.split(","):
         cs = PASTES[p]
@@ -85,7 +87,9 @@ def main(argv=None) -> int:
         if rheo and "failed" not in rheo and "cohesion_pa" in rheo:
             from scc_dem.scenes.rheometer.scene import yield_stress_at
             rho = rheo["mixture_density_kg_m3"]
-            sigma = rho * 9.81 * r["final_height_mm"] * 1e-3 / 2.0
+            # the contacts' (effective) share of the deposit's mean normal stress: with the
+            # paste's pressure on (paste.pressure_share β) they carry (1 − β) of it
+            sigma = (1.0 - share) * rho * 9.81 * r["final_height_mm"] * 1e-3 / 2.0
             tau = yield_stress_at(rheo, sigma)
             if tau > 0:
                 d_rc = roussel_coussot_diameter(tau, rho) * 1e3

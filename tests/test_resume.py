@@ -67,6 +67,10 @@ VF_SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "test.max_time_
     (CASE, SETS, 6, "flow_ceased"),
     # t = 0.5 s: the gate opened at 0.4 s, the funnel is discharging
     (VFUNNEL, VF_SETS, 5, "empty"),
+    # the paste's pressure on: its field (an operation) is in the checkpoint
+    (CASE, SETS + ["--set", "paste.pressure_share=0.91", "--set",
+                   "simulation.contact_law=two_phase_bingham", "--set", "test.max_time_s=0.6"],
+     6, "max_time"),
 ])
 def test_killed_and_resumed_run_is_bit_identical(tmp_path, case, sets, kill_after, ended_by):
     whole = _cli(tmp_path / "whole", case=case, sets=sets)
