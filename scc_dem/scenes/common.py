@@ -150,9 +150,12 @@ PRESSURE_EVERY_STEPS = 10
 
 def attach_paste_pressure(case: Case, sim: Simulation, log=None):
     """Attach the paste's pressure field (``paste.pressure_share`` β > 0) to ``sim``; returns
-    the operation, or None when it is off (β = 0, or the Hooke benchmark law)."""
+    the operation, or None when it is off (β = 0, or the Hooke benchmark law). Off in the
+    rheometer too: its closed cell's piston loads the contacts, so it measures the strength
+    against the contacts' (effective) pressure, which is what the slump's contacts carry
+    with the field on — (1 − β)·ρ·g·depth (docs/model.md §6b)."""
     share = float(case.paste.pressure_share or 0.0)
-    if share <= 0.0 or case.simulation.contact_law == "hooke":
+    if share <= 0.0 or case.simulation.contact_law == "hooke" or case.test.kind == "rheometer":
         return None
     from ..paste.pressure import PastePressure
     cell = PRESSURE_CELL_DIAMETERS * 2.0 * float(np.max(sim.state.outer_radius))
