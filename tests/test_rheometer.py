@@ -59,6 +59,19 @@ def test_mohr_coulomb_material_sits_between():
     assert yield_stress_at(fit, 400.0) == pytest.approx(152.0)
 
 
+def test_a_stress_never_reached_is_not_judged(recwarn):
+    """A normal stress the piston never reached (σ ≤ 0 measured) must not be classified:
+    it used to give a divide-by-zero warning, n = 0 and "yield-stress fluid"."""
+    pts = points(lambda s: 30.0 + 0.5 * s, 0.0)
+    for q in pts:
+        if q["normal_stress_target_pa"] == 200.0:
+            q["normal_stress_pa"] = 0.0
+    fit = fit_flow_curve(pts)
+    assert fit["pressure_exponent"] is None
+    assert fit["behaviour"].startswith("normal stress not reached")
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
 def test_one_rate_gives_the_stress_as_the_yield_stress():
     fit = fit_flow_curve(points(lambda s: 40.0, 0.0, sigmas=(300.0,), rates=(2.0,)))
     assert fit["bingham"][0]["yield_stress_pa"] == pytest.approx(40.0)

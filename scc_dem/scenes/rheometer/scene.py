@@ -113,7 +113,13 @@ def fit_flow_curve(points: list[dict]) -> dict:
         out["friction_coefficient"] = float(mu)
         out["cohesion_pa"] = float(c)
         lo, hi = int(np.argmin(sig)), int(np.argmax(sig))
-        if t0[lo] > 0 and t0[hi] > 0:
+        if sig[lo] <= 0.0 or sig[hi] <= sig[lo]:
+            # the piston never loaded the sample at some stress (or two stresses came out
+            # equal): no pressure dependence can be judged from these points
+            out["pressure_exponent"] = None
+            out["behaviour"] = (f"normal stress not reached (measured {sig.min():.3g} to "
+                                f"{sig.max():.3g} Pa): no pressure dependence judged")
+        elif t0[lo] > 0 and t0[hi] > 0:
             n = math.log(t0[hi] / t0[lo]) / math.log(sig[hi] / sig[lo])
             out["pressure_exponent"] = float(n)
             out["behaviour"] = ("yield-stress fluid" if n < YIELD_STRESS_FLUID else
