@@ -63,7 +63,7 @@ VF_SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "test.max_time_
 
 
 @pytest.mark.parametrize("case,sets,kill_after,ended_by", [
-    # t = 0.6 s: the cone is rising, the flow-ceased watch is on
+    # t = 1.2 s (the lift from 0.6 s): the cone is rising, the flow-ceased watch is on
     (CASE, SETS, 6, "flow_ceased"),
     # t = 0.5 s: the gate opened at 0.4 s, the funnel is discharging
     (VFUNNEL, VF_SETS, 5, "empty"),
@@ -180,7 +180,8 @@ def _stop(case, sets, out: Path, phase: str, after: int, how: str = "kill"):
 
 @pytest.fixture(scope="module")
 def whole_slump(tmp_path_factory):
-    """The uninterrupted slump run (its settling lasts to t = 0.40 s)."""
+    """The uninterrupted slump run (its settling lasts to t = 0.40 s, the second
+    strike-off pass to 0.60 s)."""
     out = tmp_path_factory.mktemp("whole")
     return out, _cli(out)
 
@@ -201,15 +202,22 @@ def _same_run(whole_dir: Path, whole: dict, resumed: dict, h5: Path) -> None:
                                       err_msg=name)
 
 
-@pytest.mark.parametrize("how,after", [
-    ("kill", 1),      # t = 0.13 s: settling with the cone shut, before the rest watch
-    ("kill", 3),      # t = 0.39 s: the rest watch on (the fill at rest from 0.35 s)
-    ("sigint", 4),    # Ctrl-C at t = 0.17 s (chunks of 0.042 s): a checkpoint on the way out
+@pytest.mark.parametrize("how,after,strike_pass,watching", [
+    ("kill", 1, 1, False),     # t = 0.13 s: settling with the cone shut, before the rest watch
+    ("kill", 3, 1, True),      # t = 0.39 s: the rest watch on (the fill at rest from 0.35 s)
+    ("sigint", 4, 1, False),   # Ctrl-C at t = 0.17 s (chunks of 0.042 s): a checkpoint on
+    #                            the way out
+    # the second pass (from 0.40 s): the struck-off, rescaled sample re-settling in the
+    # closed cone, a simulation of its own (rebuilt from the checkpoint's elements)
+    ("kill", 4, 2, False),     # t = 0.50 s
+    ("kill", 5, 2, True),      # t = 0.60 s: its last chunk, the rest watch on
 ])
 def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, whole_slump,
-                                                                       how, after):
+                                                                       how, after, strike_pass,
+                                                                       watching):
     whole_dir, whole = whole_slump
-    assert whole["filled_to_brim"] and whole["lift_started_at_s"] > 0.35
+    assert whole["filled_to_brim"] and whole["lift_started_at_s"] > 0.55
+    assert whole["strike_off_passes"] == 2
     out = tmp_path / "stopped"
     proc = _stop(CASE, SETS, out, "prelude", after, how)
     h5 = out / "slump_small.h5"
@@ -223,8 +231,10 @@ def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, 
     assert checkpoint_path(h5).exists() and not partial_path(h5).exists() and not h5.exists()
     from scc_dem.output.checkpoint import read_checkpoint
     ck = read_checkpoint(checkpoint_path(h5))
-    assert ck["scene"]["phase"] == "prelude" and 0.1 < ck["time"] < 0.40
-    assert ck["scene"]["prelude"]["state"]["watching"] == (after == 3)
+    assert ck["scene"]["phase"] == "prelude" and 0.1 < ck["time"] < 0.61
+    state = ck["scene"]["prelude"]["state"]
+    assert state["pass"] == strike_pass and state["watching"] == watching
+    assert len(state["done"]) == strike_pass - 1       # what the passes before found
 
     res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
                               "--resume"])
@@ -238,7 +248,7 @@ def test_a_run_stopped_while_its_fill_settles_resumes_bit_identically(tmp_path, 
 
 
 def test_a_resumed_run_killed_again_resumes_again(tmp_path, whole_slump):
-    """Killed at t = 0.7 s, resumed and killed again at 1.0 s, resumed: the second resume
+    """Killed at t = 0.9 s, resumed and killed again at 1.2 s, resumed: the second resume
     takes its frames from the newer partial file (which holds them all), not from the
     file the first resume copied."""
     whole_dir, whole = whole_slump
@@ -249,11 +259,11 @@ def test_a_resumed_run_killed_again_resumes_again(tmp_path, whole_slump):
                           text=True, timeout=300,
                           env=dict(os.environ, STOP_PHASE="run", STOP_AFTER="3", STOP_HOW="kill"))
     assert proc.returncode == -9, proc.stderr
-    assert "resuming from" in proc.stderr and "(t = 0.7001 s)" in proc.stderr
+    assert "resuming from" in proc.stderr and "(t = 0.9001 s)" in proc.stderr
     h5 = out / "slump_small.h5"
     from scc_dem.output.checkpoint import read_checkpoint
     t = read_checkpoint(checkpoint_path(h5))["time"]
-    assert t > 0.95
+    assert t > 1.15
     res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
                               "--resume"])
     assert res.exit_code == 0, res.output

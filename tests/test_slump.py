@@ -264,3 +264,39 @@ def test_3d_slump_runs_to_the_end(tmp_path):
     assert math.isfinite(res["final_height_mm"]) and res["final_height_mm"] < res["filled_height_mm"]
     with h5py.File(res["output"], "r") as f:
         assert f["particles/all/position/value"].shape[2] == 3
+
+
+# ----------------------------------------------------------------------------- the brim-full fill
+
+#: a paste whose layers (zone B) are soft beside its bridges: scaled to ρ·V after the first
+#: strike-off, the sample compressed under the heavier weight springs up (14 % in one pass)
+SOFT_LAYERS = ("simulation.contact_law=two_phase_bingham", "paste.bond_alpha_0=1000",
+               "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11")
+
+
+def test_the_brim_full_cone_is_at_the_brim_when_lifted_and_does_not_spring_up(tmp_path):
+    res = run_cli(tmp_path, *SOFT_LAYERS, "test.max_time_s=0.05")
+    case = case_with(*SOFT_LAYERS)
+    with h5py.File(res["output"], "r") as f:
+        layer = float(f["particles/all"].attrs["paste_layer_thickness"])
+        core = 2.0 * float(np.mean(f["particles/all/radius/value"][0]))
+        t = f["observables/deposit_height/time"][:]
+        h = f["observables/deposit_height/value"][:]
+    d_out_mm = 1e3 * (core + 2.0 * layer)
+    brim = 150.0
+    # at the lift: the sample's top at the brim, its mass ρ·V, at rest
+    assert abs(res["filled_height_mm"] - brim) <= d_out_mm
+    assert res["total_mass_kg"] == pytest.approx(res["reference_mass_kg"], rel=0.05)
+    assert res["mean_speed_at_lift_mm_s"] < 2.0
+    # re-settled and struck again until the scaling no longer moved it
+    assert 2 <= res["strike_off_passes"] <= 3
+    factors = res["mass_scale_factors"]
+    assert len(factors) == res["strike_off_passes"]
+    assert res["mass_scale_factor"] == pytest.approx(float(np.prod(factors)))
+    assert res["struck_mass_kg"] * res["mass_scale_factor"] == pytest.approx(res["total_mass_kg"])
+    # 0.05 s into the lift the deposit has not risen above the brim (before the passes: by
+    # 18 mm, 2.6 outer diameters)
+    after = (t >= res["lift_started_at_s"] - 1e-9) & (t <= res["lift_started_at_s"] + 0.05 + 1e-6)
+    assert after.sum() >= 5
+    assert 1e3 * float(np.max(h[after])) <= brim + d_out_mm
+    assert case.test.cone_height_mm == brim

@@ -283,3 +283,40 @@ def test_flow_time_is_when_light_is_first_seen_through_the_outlet(tmp_path, move
 def test_verdict_without_a_view_through_the_outlet():
     text = vfunnel_measurements.verdict("empty", None, None, 0.001, 1.0, False, 4.2)
     assert "empty by mass after 4.20 s" in text and "no t_v" in text
+
+
+def test_the_brim_full_funnel_is_at_the_brim_when_the_gate_opens_and_stays_there(tmp_path):
+    """A paste with soft layers (zone B): scaled to ρ·V after the first strike-off, the fill
+    sprang up 12 mm (1.7 outer diameters) within 0.06 s of the gate opening; re-settled and
+    struck off again, it stays at the brim."""
+    from typer.testing import CliRunner
+
+    from scc_dem.cli import app
+    from scc_dem.output import read_run
+
+    sets = ("simulation.contact_law=two_phase_bingham", "paste.bond_alpha_0=1000",
+            "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11",
+            "output.frame_interval_s=0.01", "test.max_time_s=0.5")
+    args = ["run", str(SMALL), "--json", "--quiet", "--set", f"output.directory={tmp_path}"]
+    for s in sets:
+        args += ["--set", s]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    res = json.loads(out.stdout)
+    brim = 1e3 * vfunnel_geometry.FunnelGeometry(load_case(SMALL, list(sets))).fill_height
+    d_out = res["mean_outer_diameter_mm"]
+    assert res["filled_to_brim"] and 2 <= res["strike_off_passes"] <= 3
+    assert abs(res["filling_top_mm"] - brim) <= d_out
+    assert res["mass_total_kg"] == pytest.approx(res["reference_mass_kg"], rel=0.05)
+    assert res["mass_scale_factor"] == pytest.approx(float(np.prod(res["mass_scale_factors"])))
+    run = read_run(res["output"])
+    layer = float(np.max(run["paste_layer_thickness"]))
+    t0 = res["gate_opened_at_s"]
+    tops = []
+    for i, t in enumerate(run["frame_times"]):
+        if t0 - 1e-6 <= t <= t0 + 0.05 + 1e-6:
+            f = run["frame"](i)
+            tops.append(1e3 * float(np.max(f["position"][:, -1] + f["radius"] + layer)))
+    assert len(tops) >= 5
+    # 0.05 s after the opening the fill's top has not risen (before the passes: 175 mm)
+    assert max(tops) <= brim + d_out

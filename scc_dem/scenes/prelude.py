@@ -1,6 +1,9 @@
 """A scene's prelude: what it runs before its recorded run, in a Simulation of its own and
 without a run file — the brim-full fill's settling and strike-off (``strike_off``), the
 rheometer's settling and first consolidation — checkpointed and resumed like the run.
+A prelude may go on in a new simulation (the strike-off's later passes: ``Prelude.switch``);
+its loop state then says which, and a resume rebuilds that one from the checkpoint's
+engine state (``Prelude.saved_engine``).
 
 The prelude's checkpoints go to the run's ``NAME.checkpoint.h5``, at the run's intervals
 (``output.checkpoint_interval_s``, ``checkpoint_wall_interval_s``, and on SIGINT/SIGTERM),
@@ -94,6 +97,15 @@ class Prelude:
                               f"without --resume to start over")
         return copy.deepcopy(saved.get("state", {}))
 
+    def saved_engine(self) -> dict:
+        """The engine's state in a checkpoint taken during the prelude (what
+        ``saved_state`` is beside): a prelude that changes simulations on the way (the
+        strike-off's passes) rebuilds the one it was in from it before ``start``."""
+        if self._phase() != "prelude":
+            raise SccDemError("no checkpoint taken in the prelude to resume from")
+        return {k: np.array(v) for k, v in self._ck["engine"].items()
+                if not k.startswith(PREFIX)}
+
     def start(self, sim, state: dict, progress=None):
         """Checkpoint ``sim`` (with its operations) and ``state`` — the loop's state, a
         dict the scene keeps up to date — from now on; when resuming in the prelude, first
@@ -116,6 +128,15 @@ class Prelude:
         self.checkpointer = PreludeCheckpointer(self, sim)
         if self._phase() == "prelude":
             self.checkpointer.wall_before = float(self._ck["scene"].get("wall_time_s", 0.0))
+        return self.checkpointer.wrap(progress)
+
+    def switch(self, sim, progress=None):
+        """The prelude goes on in a new simulation ``sim`` (its next pass; ``state``, the
+        dict given to ``start``, says which): checkpoint that one from now on. Returns the
+        progress callback for its ``sim.run`` calls, as ``start`` does."""
+        if self.checkpointer is None:
+            return progress
+        self.checkpointer.sim = sim
         return self.checkpointer.wrap(progress)
 
     def finish(self) -> None:

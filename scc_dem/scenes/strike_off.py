@@ -13,12 +13,35 @@ standard's sample weighs (the packing of elements decides how many fit; the dens
 keeps the bulk density, and so ρ·g·h, the stresses that drive the flow). The factor is
 reported (``mass_scale_factor``), with the mass before it (``struck_mass_kg``) beside ρ·V.
 
-The settling runs in a simulation of its own, without a run file: the scene's prelude
-(``prelude``), checkpointed like the run and resumed by ``--resume`` to the same struck-off
-sample, bit for bit; the sample then goes into the run's checkpoints, so a resume from one
-of those skips the settling. The scene's run starts from the struck-off sample (positions
-and velocities; contact history starts anew, the bridges re-form at once since the layers
-touch).
+The sample is then settled again before the lift: the first pass compressed it under the
+heavier, unscaled weight, in a simulation whose grain stiffness k_A came from the hopper's
+top; scaled and handed to the run as it was, its soft paste layers (zone B) decompressed at
+once and it sprang up — 14 % above the brim within 0.07 s of the lift in the small 2D cone
+with a soft-layered paste (two_phase_bingham, α_0 = 1000, α_1 = 3), 11 % in 3D —, so the
+released sample was taller and heavier than the standard's, and the lift began with a jolt.
+Each later pass builds the simulation the run will use (``restart``: the scaled masses,
+``make_simulation`` with the container's height, so the run's k_A and time step), in the
+container alone, closed (no hopper), runs it for at least RESETTLE_MIN_S and on until at
+rest (the same criterion; at most RESETTLE_MAX_S), strikes off what rose above the brim
+and rescales the masses to ρ·V. The passes stop once a pass's factor is within
+STRIKE_TOLERANCE (2 %) of 1 — the sample then hardly moved — or after MAX_PASSES (3).
+``mass_scale_factor`` is the passes' product, ``mass_scale_factors`` each pass's,
+``strike_off_passes`` how many ran, and ``struck_mass_kg`` the final sample's mass before
+any scaling (so ``mass_scale_factor × struck_mass_kg`` is the sample's mass). The
+alternatives were set aside: scaling the masses before the first settling (the count that
+the brim holds is only known after it), or carrying the settling's contacts into the run
+(the stiffness and masses would still change at the handover); re-settling in the run's
+own simulation removes the cause, and the run's start from the last pass (contact history
+anew) measured no jolt (kinetic energy 1·10⁻⁷ J over 0.07 s with the cone held).
+
+The settling runs in a simulation of its own (one per pass), without a run file: the
+scene's prelude (``prelude``), checkpointed like the run and resumed by ``--resume`` to the
+same struck-off sample, bit for bit (the loop state holds the pass and what the passes
+before found; a resume in a later pass rebuilds that pass's simulation from the
+checkpoint's elements, ``Prelude.saved_engine``); the sample then goes into the run's
+checkpoints, so a resume from one of those skips the settling. The scene's run starts from
+the last pass's sample (positions and velocities; contact history starts anew, the bridges
+re-form at once since the layers touch).
 """
 from __future__ import annotations
 
@@ -47,42 +70,64 @@ class StruckSample:
     velocities: np.ndarray
     elements: Elements
     poured: int                   # elements poured in
-    struck: int                   # elements removed above the brim
-    struck_mass_kg: float         # sample mass after the strike-off, before the scaling
+    struck: int                   # elements removed above the brim, all passes
+    struck_mass_kg: float         # the sample's mass before any scaling (its elements' own)
     target_mass_kg: float         # ρ·V of the container
-    mass_scale_factor: float      # applied to every element's mass
-    settled_top_m: float          # highest element top before the strike-off
-    settled_at_s: float           # when the fill was at rest
+    mass_scale_factor: float      # applied to every element's mass: the passes' product
+    settled_top_m: float          # highest element top before the first strike-off
+    settled_at_s: float           # when the fill was at rest (the end of the last pass)
+    strike_off_passes: int = 1    # settle-and-strike passes (the first with the hopper)
+    mass_scale_factors: tuple = ()    # each pass's factor
+    struck_per_pass: tuple = ()       # elements struck off in each pass
+    tops_m: tuple = ()                # highest element top before each pass's strike-off
 
     VALUES = ("poured", "struck", "struck_mass_kg", "target_mass_kg", "mass_scale_factor",
               "settled_top_m", "settled_at_s")
+    PASSES = ("strike_off_passes", "mass_scale_factors", "struck_per_pass", "tops_m")
 
     def outcome(self) -> PreludeOutcome:
         """The sample as the prelude's outcome (for ``recorder.prelude``: the run's
         checkpoints hold it)."""
         e = self.elements
+        values = {k: getattr(self, k) for k in self.VALUES}
+        values.update({k: (list(v) if isinstance(v, tuple) else v)
+                       for k in self.PASSES for v in [getattr(self, k)]})
         return PreludeOutcome(PRELUDE, {"position": self.positions, "velocity": self.velocities,
                                         "radius": e.radius, "layer": e.layer, "mass": e.mass},
-                              {k: getattr(self, k) for k in self.VALUES})
+                              values)
 
     @classmethod
     def from_outcome(cls, outcome: PreludeOutcome) -> "StruckSample":
         a, v = outcome.arrays, outcome.values
+        # (a checkpoint written before the passes holds one pass and no per-pass lists)
+        passes = {k: (tuple(v[k]) if isinstance(v[k], list) else v[k])
+                  for k in cls.PASSES if k in v}
         return cls(a["position"], a["velocity"], Elements(a["radius"], a["layer"], a["mass"]),
-                   **{k: v[k] for k in cls.VALUES})
+                   **{k: v[k] for k in cls.VALUES}, **passes)
 
 
 #: The prelude's name in the checkpoints.
 PRELUDE = "strike_off"
+#: The passes after the first (module docstring): each re-settles the struck-off, rescaled
+#: sample in the closed container as the run will hold it, for at least RESETTLE_MIN_S and
+#: on until at rest (REST_SPEED, REST_HOLD_S), at most RESETTLE_MAX_S; the passes end once
+#: a pass's factor is within STRIKE_TOLERANCE of 1, or after MAX_PASSES.
+RESETTLE_MIN_S, RESETTLE_MAX_S = 0.1, 1.0
+STRIKE_TOLERANCE, MAX_PASSES = 0.02, 3
 
 
 def settle_and_strike_off(case, positions, elements: Elements, walls, brim: float,
                           target_mass: float, settle_time: float, sample_height: float,
-                          log=None, progress=None) -> StruckSample:
+                          log=None, progress=None, container=None,
+                          run_height: float | None = None) -> StruckSample:
     """Settle ``elements`` (at ``positions``) in ``walls`` for ``settle_time`` s and on until
     at rest, remove those whose centre is above ``brim`` (m), and scale the masses of the
-    rest to ``target_mass`` (kg, within MASS_SCALE_BOUNDS). Checkpointed and resumed as the
-    scene's prelude (module docstring)."""
+    rest to ``target_mass`` (kg, within MASS_SCALE_BOUNDS); then, with ``container`` (a
+    callable giving the closed container's walls as the run has them), re-settle the sample
+    as the run will simulate it (``make_simulation`` with ``sample_height = run_height``),
+    strike off and rescale again, until the factor is within STRIKE_TOLERANCE of 1 or
+    MAX_PASSES passes are done. Checkpointed and resumed as the scene's prelude (module
+    docstring)."""
     prelude = Prelude(case, PRELUDE)
     saved = prelude.saved_outcome()
     if saved is not None:
@@ -92,43 +137,88 @@ def settle_and_strike_off(case, positions, elements: Elements, walls, brim: floa
                 f"elements at rest at t = {struck.settled_at_s:.2f} s, masses × "
                 f"{struck.mass_scale_factor:.3f}")
         return struck
-    sim = make_simulation(case, positions, elements, walls, sample_height=sample_height, log=log)
-    # the loop's state: the sim.run it is in (until), whether the rest watch is on, and for
-    # how long the fill has been at rest (quiet, s); a checkpoint holds it
+    run_height = sample_height if run_height is None else float(run_height)
+    # the loop's state: the pass, the sim.run it is in (until), whether the rest watch is
+    # on, for how long the fill has been at rest (quiet, s), when the pass ends at the
+    # latest (limit, s) and what the passes before found (done); a checkpoint holds it
     resumed = prelude.saved_state()
-    watch = resumed or {"until": float(settle_time), "watching": False, "quiet": 0.0}
+    watch = resumed or {"pass": 1, "until": float(settle_time), "watching": False,
+                        "quiet": 0.0, "limit": MAX_SETTLE_S, "done": []}
+    watch.setdefault("pass", 1)               # (a checkpoint written before the passes)
+    watch.setdefault("limit", MAX_SETTLE_S)
+    watch.setdefault("done", [])
+    if watch["pass"] == 1:
+        sim = make_simulation(case, positions, elements, walls, sample_height=sample_height,
+                              log=log)
+    else:
+        # resuming in a later pass: its simulation as the pass built it, from the sample
+        # the checkpoint holds (the same elements, masses, so the same time step)
+        eng = prelude.saved_engine()
+        sim = make_simulation(case, eng["state/position"],
+                              Elements(eng["state/radius"], eng["state/layer"],
+                                       eng["state/mass"]),
+                              container(), sample_height=run_height, log=log)
     checkpointing = prelude.start(sim, watch, progress)
     if log is not None and resumed is not None:
         log(f"resuming the settling at t = {sim.time:.3f} s (from the checkpoint)")
-    st = sim.state
-    total = float(np.sum(st.mass))
+    done = watch["done"]
+    while True:
+        _settle(sim, watch, checkpointing)
+        st = sim.state
+        z = st.position[:, -1]
+        top = float(np.max(z + st.outer_radius))
+        keep = z <= brim
+        kept = Elements(st.radius[keep].copy(), st.layer[keep].copy(), st.mass[keep].copy())
+        mass = float(np.sum(kept.mass))
+        factor = target_mass / mass if mass > 0 else 1.0
+        applied = float(np.clip(factor, *MASS_SCALE_BOUNDS))
+        kept.mass *= applied
+        if log is not None:
+            log(f"pass {watch['pass']}: at rest at t = {sim.time:.2f} s; struck off "
+                f"{int((~keep).sum())} of {st.n} elements above the brim "
+                f"({brim * 1e3:.0f} mm; settled top {top * 1e3:.1f} mm); sample {mass:.4g} kg "
+                f"against ρ·V = {target_mass:.4g} kg: masses × {applied:.4f}"
+                + ("" if applied == factor else f" (needed {factor:.3f}, outside the bounds)"))
+        done.append({"poured": int(st.n), "struck": int((~keep).sum()), "mass": mass,
+                     "factor": applied, "top": top, "time": float(sim.time)})
+        sample = StruckSample(st.position[keep].copy(), st.velocity[keep].copy(), kept,
+                              done[0]["poured"], 0, 0.0, target_mass, 1.0, done[0]["top"],
+                              float(sim.time))
+        if (container is None or watch["pass"] >= MAX_PASSES
+                or (watch["pass"] > 1 and abs(applied - 1.0) <= STRIKE_TOLERANCE)
+                or applied != factor):
+            break
+        # the next pass: the run's simulation of the sample (scaled masses, the stiffness
+        # from the container's height), the container still closed
+        sim = restart(case, sample, container(), run_height, log)
+        watch.update({"pass": watch["pass"] + 1, "until": sim.time + RESETTLE_MIN_S,
+                      "watching": False, "quiet": 0.0, "limit": sim.time + RESETTLE_MAX_S})
+        checkpointing = prelude.switch(sim, progress)
+    total = float(np.prod([d["factor"] for d in done]))
+    sample.struck = int(sum(d["struck"] for d in done))
+    sample.mass_scale_factor = total
+    sample.struck_mass_kg = float(np.sum(sample.elements.mass)) / total
+    sample.strike_off_passes = len(done)
+    sample.mass_scale_factors = tuple(d["factor"] for d in done)
+    sample.struck_per_pass = tuple(d["struck"] for d in done)
+    sample.tops_m = tuple(d["top"] for d in done)
+    prelude.finish()
+    return sample
+
+
+def _settle(sim, watch: dict, checkpointing) -> None:
+    """Run ``sim`` on from ``watch`` (the loop's state) until the fill is at rest (its mean
+    speed below REST_SPEED for REST_HOLD_S, sampled every half hold) or the pass's limit."""
+    total = float(np.sum(sim.state.mass))
     while True:
         sim.run(until=watch["until"], progress=checkpointing)
         if watch["watching"]:
-            at_rest = np.sqrt(2 * st.kinetic_energy() / total) < REST_SPEED
+            at_rest = np.sqrt(2 * sim.state.kinetic_energy() / total) < REST_SPEED
             watch["quiet"] = watch["quiet"] + 0.5 * REST_HOLD_S if at_rest else 0.0
-        if not (sim.time < MAX_SETTLE_S and watch["quiet"] < REST_HOLD_S):
+        if not (sim.time < watch["limit"] and watch["quiet"] < REST_HOLD_S):
             break
         watch["watching"] = True
         watch["until"] = sim.time + 0.5 * REST_HOLD_S
-    z = st.position[:, -1]
-    top = float(np.max(z + st.outer_radius))
-    keep = z <= brim
-    kept = Elements(st.radius[keep].copy(), st.layer[keep].copy(), st.mass[keep].copy())
-    mass = float(np.sum(kept.mass))
-    factor = target_mass / mass if mass > 0 else 1.0
-    applied = float(np.clip(factor, *MASS_SCALE_BOUNDS))
-    kept.mass *= applied
-    if log is not None:
-        log(f"at rest at t = {sim.time:.2f} s; struck off {int((~keep).sum())} of {st.n} "
-            f"elements above the brim "
-            f"({brim * 1e3:.0f} mm; settled top {top * 1e3:.0f} mm); sample {mass:.3f} kg "
-            f"against ρ·V = {target_mass:.3f} kg: masses × {applied:.3f}"
-            + ("" if applied == factor else f" (needed {factor:.3f}, outside the bounds)"))
-    struck = StruckSample(st.position[keep].copy(), st.velocity[keep].copy(), kept, st.n,
-                          int((~keep).sum()), mass, target_mass, applied, top, sim.time)
-    prelude.finish()
-    return struck
 
 
 def wants_strike_off(case) -> bool:

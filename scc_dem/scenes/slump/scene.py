@@ -5,8 +5,9 @@ The cone is filled (``geometry``), the fill settles under gravity with the cone 
 ``schedule.FlowCeased`` ends the run once the flow has ceased (ended_by "flow_ceased") and
 the cone is clear; otherwise it stops at fill + lift + ``max_time_s`` (ended_by
 "max_time"). With ``test.strike_off`` (the default) the cone is filled to the brim first
-(``strike_off``: poured over, settled until at rest, struck off, masses scaled to ρ·V; the
-scene's prelude, checkpointed and resumed like the run) and lifted at once; without it the
+(``strike_off``: poured over, settled until at rest, struck off, masses scaled to ρ·V,
+then re-settled in the closed cone as the run simulates it and struck off again until the
+scaling no longer moves it; the scene's prelude, checkpointed and resumed like the run) and lifted at once; without it the
 sample keeps the mix's count for the cone's volume and ``filled_height_mm`` reports where
 its top settled. ``measurements`` gives the result keys (DESIGN.md).
 """
@@ -54,7 +55,9 @@ def run(case: Case, log=None, progress=None) -> dict:
         struck = settle_and_strike_off(case, pos, elements, walls, geom.height,
                                        reference_mass(case, geom.measure),
                                        test.fill_settle_time_s, sample_height, log=log,
-                                       progress=progress)
+                                       progress=progress,
+                                       container=lambda: geom.walls(geom.height),
+                                       run_height=geom.height)
         walls, has_hopper = geom.walls(geom.height), False
         sim = restart(case, struck, walls, geom.height, log)
     else:
@@ -105,6 +108,8 @@ def run(case: Case, log=None, progress=None) -> dict:
         "struck_off_elements": struck.struck if struck else 0,
         "struck_mass_kg": struck.struck_mass_kg if struck else None,
         "mass_scale_factor": struck.mass_scale_factor if struck else 1.0,
+        "mass_scale_factors": list(struck.mass_scale_factors) if struck else [],
+        "strike_off_passes": struck.strike_off_passes if struck else 0,
         "filled_to_brim": struck is not None,
         "poured_elements": struck.poured if struck else int(sim.state.n),
         "reference_diameter_mm": 2e3 * geom.bottom_radius,

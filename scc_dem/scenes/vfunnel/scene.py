@@ -60,7 +60,9 @@ def run(case: Case, log=None, progress=None) -> dict:
         struck = settle_and_strike_off(case, pos, elements, walls, geom.fill_height,
                                        reference_mass(case, geom.measure(geom.fill_height)),
                                        test.rest_time_s, geom.fill_height, log=log,
-                                       progress=progress)
+                                       progress=progress,
+                                       container=lambda: geom.walls(geom.height),
+                                       run_height=geom.fill_height)
         elements, walls, has_hopper = struck.elements, geom.walls(geom.height), False
         sim = restart(case, struck, walls, geom.fill_height, log)
         gate_at = sim.time
@@ -163,6 +165,8 @@ def run(case: Case, log=None, progress=None) -> dict:
         "struck_mass_kg": struck.struck_mass_kg if struck else None,
         "reference_mass_kg": struck.target_mass_kg if struck else None,
         "mass_scale_factor": struck.mass_scale_factor if struck else 1.0,
+        "mass_scale_factors": list(struck.mass_scale_factors) if struck else [],
+        "strike_off_passes": struck.strike_off_passes if struck else 0,
         "out_of_plane_thickness_mm": thickness * 1e3 if thickness is not None else None,
     })
     recorder.finish(res)
