@@ -4,7 +4,7 @@ in one run, so the ratio of their rates is measured under the same load.
 
 Runs cases/slump_N3.toml (2D, real grain size) and cases/slump_N3_3d.toml (3D, coarse grain 4)
 shortened (``--fill``, ``--lift``, ``--flow`` seconds: the pour, the lift and the flow all
-happen, briefly), then the settle scene (``--settle-steps``), each at every ``--threads``.
+happen, briefly; no strike-off, whose settling runs until the fill is at rest), then the settle scene (``--settle-steps``), each at every ``--threads``.
 One untimed warm-up per thread count loads the kernels. Prints per run: elements, steps,
 the stepping loop's particle-steps/s, wall seconds per simulated second, and the ratio of
 the rate to the settle rate at the same thread count (issue 10's target: ≥ 0.8).
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     threads = [int(t) for t in args.threads.split(",") if t]
     dims = {int(d) for d in args.dims.split(",") if d}
-    short = [f"test.fill_settle_time_s={args.fill}", f"test.lift_time_s={args.lift}",
+    short = ["test.strike_off=false", f"test.fill_settle_time_s={args.fill}", f"test.lift_time_s={args.lift}",
              f"test.max_time_s={args.flow}"]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,7 +4,7 @@ its time split into set-up, the compiled chunks, observers (writers, monitors, s
 actions), guards; and, inside the chunks, neighbour build, pair pass, walls and integration.
 
     .venv/bin/python benchmarks/profile_step.py cases/bench_settle.toml --set test.steps=4000
-    .venv/bin/python benchmarks/profile_step.py cases/slump_N3.toml \\
+    .venv/bin/python benchmarks/profile_step.py cases/slump_N3.toml --set test.strike_off=false \\
         --set test.fill_settle_time_s=0.05 --set test.lift_time_s=0.1 --set test.max_time_s=0.05
 
 How: ``Simulation.run``'s compiled ``advance`` is wrapped; every ``--sample``-th chunk runs
@@ -78,7 +78,8 @@ class Profile:
     def __init__(self, sample: int):
         self.sample = sample
         self.chunks = 0
-        self.t = {k: 0.0 for k in ("compiled", "sampled", "observers", "guards", "run")}
+        self.t = {k: 0.0 for k in ("compiled", "sampled", "observers", "guards", "run",
+                                   "warm-up")}
         self.steps = {"compiled": 0, "sampled": 0}
         self.phase = {k: 0.0 for k in PHASES}
         self.rebuilds = {"compiled": 0, "sampled": 0}
@@ -162,7 +163,10 @@ class Profile:
         s_n = d - radius[rows] - radius[nb_j]
         core = int(np.sum(s_n < 0))
         paste = int(np.sum((s_n >= 0) & ((s_n < layer[rows] + layer[nb_j]) | (hist_b != 0))))
-        self.pairs.append((n, len(nb_j), core, paste))
+        # index locality: the mean |i − j| of the listed pairs over N (cell order: ≈ the
+        # cells' share of one slab; random order: 1/3)
+        spread = float(np.mean(np.abs(nb_j - rows))) / n if len(nb_j) else 0.0
+        self.pairs.append((n, len(nb_j), core, paste, spread))
 
     def install(self):
         prof = self
@@ -175,7 +179,9 @@ class Profile:
                     prof.warm = True
                     copies = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
                     saved = dict(prof.phase), list(prof.pairs)
+                    t0 = time.perf_counter()
                     prof.timed_advance(1, *copies)
+                    prof.t["warm-up"] += time.perf_counter() - t0
                     prof.phase, prof.pairs = saved
                 before = dict(prof.phase)
                 wall, out = prof.timed_advance(n_steps, *args)
@@ -234,13 +240,15 @@ def table(r: dict, markdown: bool) -> str:
     # scale the sampled phases to the compiled chunks' time (the Python copy adds overhead)
     per_step = t["compiled"] / max(prof.steps["compiled"], 1)
     res = r["result"]
+    total = r["total"] - t["warm-up"]       # the profiler's own compilation is not the run's
     lines = []
     head = f"{r['case']} {' '.join(r['sets'])}".strip()
     n = res.get("elements", prof.n)
     lines.append(f"### {head}")
     lines.append("")
     lines.append(f"{n} elements (at the end), {steps} steps, {res.get('dimension')}D, "
-                 f"wall {r['total']:.1f} s; compiled chunks {per_step * 1e3:.3f} ms/step = "
+                 f"wall {total:.1f} s (the profiler's compilation, {t['warm-up']:.0f} s, "
+                 f"excluded); compiled chunks {per_step * 1e3:.3f} ms/step = "
                  f"{n / per_step / 1e6:.2f} M particle-steps/s; rebuild every "
                  f"{steps / max(prof.rebuilds['compiled'] + prof.rebuilds['sampled'], 1):.1f} steps")
     lines.append("")
@@ -248,13 +256,14 @@ def table(r: dict, markdown: bool) -> str:
     rows.append(("chunks (advance)", in_chunks))
     rows.append(("observers, schedule, writers", t["observers"]))
     rows.append(("guards (status, energy)", t["guards"]))
-    rows.append(("run loop rest (Python)", t["run"] - in_chunks - t["observers"] - t["guards"]))
+    rows.append(("run loop rest (Python)",
+                 t["run"] - t["warm-up"] - in_chunks - t["observers"] - t["guards"]))
     lines.append("| part of the run | s | share |" if markdown else f"{'part':40s} {'s':>8} {'share':>6}")
     if markdown:
         lines.append("|---|---:|---:|")
     for name, v in rows:
-        lines.append(f"| {name} | {v:.2f} | {v / r['total']:.1%} |" if markdown
-                     else f"{name:40s} {v:8.2f} {v / r['total']:6.1%}")
+        lines.append(f"| {name} | {v:.2f} | {v / total:.1%} |" if markdown
+                     else f"{name:40s} {v:8.2f} {v / total:6.1%}")
     lines.append("")
     lines.append(f"inside the chunks (sampled: {prof.steps['sampled']} steps in every "
                  f"{prof.sample}th chunk):")
@@ -275,7 +284,8 @@ def table(r: dict, markdown: bool) -> str:
         lines.append(f"listed pairs per element {np.mean(a[:, 1] / a[:, 0]):.2f} (half list); "
                      f"of them core contacts {np.mean(a[:, 2] / a[:, 1]):.1%}, paste only "
                      f"{np.mean(a[:, 3] / a[:, 1]):.1%}, apart "
-                     f"{np.mean(1 - (a[:, 2] + a[:, 3]) / a[:, 1]):.1%}")
+                     f"{np.mean(1 - (a[:, 2] + a[:, 3]) / a[:, 1]):.1%}; index spread "
+                     f"mean |i - j| / N = {np.mean(a[:, 4]):.3f}")
     return "\n".join(lines)
 
 
