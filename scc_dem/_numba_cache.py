@@ -64,10 +64,23 @@ def cache_is_cold() -> bool:
     return not (d.is_dir() and any(d.rglob("*.nbi")))
 
 
+#: Threading layers in the order tried for ``simulation.threads`` > 1, unless the user chose
+#: one: OpenMP before TBB, because TBB's finalisation can hang the interpreter at exit after
+#: parallel kernels ran (numba/numba#10556; seen here in a test process with Debian's
+#: libtbb 2021.8). Numba falls back along the list when a layer is missing.
+THREADING_LAYER_PRIORITY = ("omp", "tbb", "workqueue")
+
+
 def configure() -> None:
     d = str(cache_dir())
+    layer_chosen = ("NUMBA_THREADING_LAYER" in os.environ
+                    or "NUMBA_THREADING_LAYER_PRIORITY" in os.environ)
     if "numba" in sys.modules:
         import numba
         numba.config.CACHE_DIR = d
+        if not layer_chosen:
+            numba.config.THREADING_LAYER_PRIORITY = list(THREADING_LAYER_PRIORITY)
     else:
         os.environ["NUMBA_CACHE_DIR"] = d
+        if not layer_chosen:
+            os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = " ".join(THREADING_LAYER_PRIORITY)
