@@ -32,6 +32,13 @@ PROFILES = [
 ]
 
 
+def _quick(setting: str) -> str:
+    key = setting.split("=")[0]
+    if key == "test.steps":
+        return "test.steps=2000"
+    return f"{key}=0.01" if key.endswith(("_time_s", "interval_s")) else setting
+
+
 def run(cmd: list[str]) -> str:
     print("+ " + " ".join(cmd), file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
@@ -67,8 +74,8 @@ def main(argv=None) -> int:
         "`integrate.advance` that times each phase (same kernels, same result); the rest "
         "run compiled. The slump runs are shortened (a brief pour, lift and flow).\n")
     for case, sets in PROFILES:
-        if q:
-            sets = [s if not s.startswith("test.steps") else "test.steps=2000" for s in sets]
+        if q:   # short: 2000 settle steps, 0.01 s of each slump phase and between frames
+            sets = [_quick(s) for s in sets]
         cmd = [PY, "benchmarks/profile_step.py", case, "--markdown"] + \
             [x for s in sets for x in ("--set", s)]
         parts.append(f"`{shown(cmd)}`\n")
