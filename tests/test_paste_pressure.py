@@ -136,3 +136,26 @@ def test_paper_mix_share_is_the_paste_share_of_the_weight():
     assert mix.mixture_density_kg_m3 == pytest.approx(rho, rel=1e-9)
     assert mix.paste_weight_share == pytest.approx(1.0 - 0.5 * (2560.0 - rho_p) / rho, rel=1e-12)
     assert 0.90 < mix.paste_weight_share < 0.92
+
+
+def test_a_void_inside_the_mass_is_not_a_free_surface():
+    """A hole in the middle of a block (no element centre in a few cells) must not be a
+    pressure sink: the head stays hydrostatic around it and no element is pushed more than
+    its buoyant weight (an open hole had the neighbours kicked at many g)."""
+    from scc_dem.paste.pressure import fill_enclosed_voids
+    width, height, cell = 30 * D, 30 * D, 1.5 * D
+    pos = _lattice(2, width, height)
+    hole = (np.abs(pos[:, 0] - 15 * D) < 3 * D) & (np.abs(pos[:, 1] - 12 * D) < 3 * D)
+    pos = pos[~hole]
+    walls = _box(2, width)
+    lo, hi = centre_index_bounds(pos, cell)
+    lo, hi = lo - np.array([1, 0, 1]), hi + np.array([1, 0, 1])
+    shape = hi - lo + 1
+    paste = mark_paste(pos, cell, lo, shape)
+    mask = wall_faces(paste, cell, lo, 2, walls.type, walls.geom, walls.offset, walls.active)
+    assert fill_enclosed_voids(paste, mask, 2) >= 4
+    head = np.zeros(tuple(shape))
+    solve_head(paste, mask, head, cell, 2, 4000, 1.8)
+    f = element_forces(pos, paste, mask, head, cell, lo, 9.81, np.ones(len(pos)))
+    assert np.all(np.abs(f[:, 1] - 9.81) < 1e-6 * 9.81)      # β·m·g everywhere, as at rest
+    assert np.all(np.abs(f[:, 0]) < 1e-6 * 9.81)

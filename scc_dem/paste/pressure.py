@@ -14,7 +14,8 @@ that share of the pressure-dependent strength; what is left of the strength is t
 Method (one code path for 2D and 3D; in 2D the grid has one cell along y):
 - a grid of cubes (squares) of side ``cell`` over the elements' centres; a cell is *paste*
   when it holds an element's centre, or when it is a hole closed by paste on at least four
-  of its six faces (three of four in 2D);
+  of its six faces (three of four in 2D), or a void the outside air cannot reach (through
+  faces no wall cuts): only faces to the outside air are free surface;
 - the pressure head φ = p / (ρ_p g) (m) solves Laplace's equation over the paste cells — the
   quasi-static incompressible paste: ∇·u = 0 and inertia neglected give ∇²p = ρ ∇·g = 0 —
   with φ = 0 on a face to a cell that is not paste (the free surface, at atmospheric
@@ -161,16 +162,15 @@ def _wall_cuts(wt, g, ox, oy, oz, ax, ay, az, bx, by, bz):
 
 @njit(cache=True)
 def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
-    """uint8 grid of bit masks: bit d set when an active wall cuts the segment from a paste
-    cell's centre to its neighbour's across face d (−x, +x, −y, +y, −z, +z)."""
+    """uint8 grid of bit masks: bit d set when an active wall cuts the segment from a
+    cell's centre to its neighbour's across face d (−x, +x, −y, +y, −z, +z); every cell (the
+    void search needs the walls between empty cells too)."""
     nx, ny, nz = paste.shape
     mask = np.zeros((nx, ny, nz), np.uint8)
     nw = w_type.shape[0]
     for ix in range(nx):
         for iy in range(ny):
             for iz in range(nz):
-                if not paste[ix, iy, iz]:
-                    continue
                 ax = (lo[0] + ix + 0.5) * cell
                 ay = (lo[1] + iy + 0.5) * cell if dim == 3 else 0.0
                 az = (lo[2] + iz + 0.5) * cell
@@ -189,6 +189,55 @@ def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
                             break
                 mask[ix, iy, iz] = m
     return mask
+
+
+@njit(cache=True)
+def fill_enclosed_voids(paste, mask, dim):
+    """Mark as paste every empty cell that the outside air cannot reach (a void inside the
+    mass, or one closed off by a wall): only faces to the outside air are a free surface.
+    A void left empty would be a pressure sink inside the paste, its neighbours pushed into
+    it by gradients many times g (a dilating column then rose on itself). The air is every
+    empty cell connected to the grid's boundary layer through faces no wall cuts (the grid
+    is padded by one cell, so the boundary layer is outside the mass). Returns how many
+    cells were filled."""
+    nx, ny, nz = paste.shape
+    air = np.zeros((nx, ny, nz), np.uint8)
+    stack = np.empty(nx * ny * nz, np.int64)
+    top = 0
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                edge = ix == 0 or ix == nx - 1 or iz == 0 or iz == nz - 1 or \
+                    (dim == 3 and (iy == 0 or iy == ny - 1))
+                if edge and not paste[ix, iy, iz]:
+                    air[ix, iy, iz] = 1
+                    stack[top] = (ix * ny + iy) * nz + iz
+                    top += 1
+    while top > 0:
+        top -= 1
+        f = stack[top]
+        ix = f // (ny * nz)
+        iy = (f // nz) % ny
+        iz = f % nz
+        for d in range(6):
+            if dim == 2 and (d == 2 or d == 3):
+                continue
+            if mask[ix, iy, iz] & (1 << d):
+                continue
+            jx, jy, jz = ix + _DX[d], iy + _DY[d], iz + _DZ[d]
+            if 0 <= jx < nx and 0 <= jy < ny and 0 <= jz < nz and not paste[jx, jy, jz] \
+                    and not air[jx, jy, jz]:
+                air[jx, jy, jz] = 1
+                stack[top] = (jx * ny + jy) * nz + jz
+                top += 1
+    filled = 0
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                if not paste[ix, iy, iz] and not air[ix, iy, iz]:
+                    paste[ix, iy, iz] = 1
+                    filled += 1
+    return filled
 
 
 @njit(cache=True, inline="always")
@@ -367,6 +416,7 @@ class PastePressure(Operation):
         self.mask = np.zeros((0, 0, 0), np.uint8)
         self.solves = 0
         self.last_change = 0.0
+        self.voids_filled = 0
         self._sim = None
 
     def attach(self, sim) -> None:
@@ -385,6 +435,9 @@ class PastePressure(Operation):
             self.head = np.zeros((0, 0, 0))
             return
         lo, hi = centre_index_bounds(s.position, self.cell)
+        # one cell of air around the mass (in 2D not along y): the void search starts there
+        pad = np.array([1, 1 if s.dimension == 3 else 0, 1], np.int64)
+        lo, hi = lo - pad, hi + pad
         shape = hi - lo + 1
         head = np.zeros(tuple(int(v) for v in shape))
         if self.head.size:                              # warm start: carry the overlap over
@@ -403,6 +456,7 @@ class PastePressure(Operation):
             wt, wg, wo, wa = (np.zeros(0, np.int64), np.zeros((0, 6)), np.zeros((0, 3)),
                               np.zeros(0, np.uint8))
         self.mask = wall_faces(self.paste, self.cell, lo, s.dimension, wt, wg, wo, wa)
+        self.voids_filled = int(fill_enclosed_voids(self.paste, self.mask, s.dimension))
         sweeps = self.first_sweeps if self.solves == 0 else self.sweeps
         self.last_change = float(solve_head(self.paste, self.mask, head, self.cell, s.dimension,
                                             sweeps, self.omega))
