@@ -214,30 +214,3 @@ def test_verlet_list_run_equals_all_pairs_run(dim):
     # most grains collided: their velocity is not the free-flight one
     free = vel + np.r_[np.zeros(dim - 1), -9.81] * t
     assert np.mean(np.linalg.norm(a.velocity - free, axis=1) > 0.02) > 0.5
-
-
-def test_parallel_build_lists_the_same_pairs_in_sorted_rows():
-    """The row-by-row parallel build (simulation threads > 1) holds exactly the serial
-    build's pairs, each row sorted by j, and carries history as the serial transfer does."""
-    import numpy as np
-
-    from scc_dem.engine.neighbors import (build_neighbor_list, build_neighbor_list_parallel,
-                                          transfer_history, transfer_history_parallel)
-    rng = np.random.default_rng(3)
-    for dim in (2, 3):
-        pos = rng.uniform(0.0, 0.02, (600, dim))
-        radius = rng.uniform(0.4e-3, 0.8e-3, 600)
-        reach = 0.3e-3
-        cell = 2 * radius.max() + reach
-        s0, j0 = build_neighbor_list(pos, radius, reach, cell)
-        s1, j1 = build_neighbor_list_parallel(pos, radius, reach, cell)
-        assert pairs_of(s0, j0) == pairs_of(s1, j1) == brute_force_pairs(pos, radius, reach)
-        for i in range(len(pos)):
-            assert np.all(np.diff(j1[s1[i]:s1[i + 1]]) > 0)
-        ht = rng.normal(size=(len(j0), dim))
-        hr = rng.normal(size=(len(j0), 3 if dim == 3 else 1))
-        hb = rng.integers(0, 3, len(j0)).astype(np.int8)
-        a = transfer_history(s0, j0, ht, hr, hb, s1, j1)
-        b = transfer_history_parallel(s0, j0, ht, hr, hb, s1, j1)
-        for x, y in zip(a, b):
-            assert np.array_equal(x, y)

@@ -94,7 +94,7 @@ def restore_state(sim: Simulation, saved: dict) -> None:
     sim.rebuilds = int(saved["rebuilds"])
     sim._energy_scale = float(saved["energy_scale"])
     sim._status[:] = 0
-    sim._pf = None
+    sim._fbuf = None
 
 
 def _restore_schedule(sim: Simulation, saved: dict) -> None:

@@ -100,21 +100,14 @@ def _rolling(dt, k, mu_r, r_star, fn, nx, ny, nz, wx, wy, wz, rx, ry, rz):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-           nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
-           jlim, pf, pt, xk, x0):
-    """The pairs of rows row0 … row1 − 1, adding into ``force``/``torque``. Returns (False
-    when the overlap guard tripped, number of deferred pairs).
-
-    A pair whose partner j is ≥ ``jlim`` (an element of a later chunk, which another thread
-    owns) is deferred: its share for j goes to row k of ``pf`` (M, D) / ``pt`` (M, R)
-    instead, and k to ``xk[x0 + …]`` in row order, for ``_pair_pass`` to add after the
-    parallel loop. ``jlim`` = N defers nothing (the serial pass).
+           nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+    """The pairs of rows row0 … row1 − 1, adding into ``force``/``torque``; False when the
+    overlap guard tripped.
 
     Written out flat (no per-contact helper taking the history arrays): measured 1.4–1.8×
     faster than the same arithmetic behind an inlined helper, on the settle benchmark."""
     n, dim = pos.shape
     rdim = omega.shape[1]
-    nx_def = 0
     for i in range(row0, row1):
         if dim == 3:
             xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
@@ -123,17 +116,6 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
         ri, di, mi = radius[i], layer[i], mass[i]
         for k in range(nb_start[i], nb_start[i + 1]):
             j = nb_j[k]
-            # where j's share goes: its own row, or (another chunk's element) pair row k
-            if j >= jlim:
-                for a in range(dim):
-                    pf[k, a] = 0.0
-                for a in range(rdim):
-                    pt[k, a] = 0.0
-                xk[x0 + nx_def] = k
-                nx_def += 1
-                fj, tj, jj = pf, pt, k
-            else:
-                fj, tj, jj = force, torque, j
             if dim == 3:
                 xj, yj, zj = pos[j, 0], pos[j, 1], pos[j, 2]
             else:
@@ -157,7 +139,7 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             s_n = r - ri - rj
             if -s_n > max_overlap_fraction * min(ri, rj):
                 status[0], status[1], status[2] = STATUS_OVERLAP, i, j
-                return False, nx_def
+                return False
             inv = 1.0 / r
             nx, ny, nz = dx * inv, dy * inv, dz * inv
             mj = mass[j]
@@ -230,12 +212,12 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 force[i, 0] += fx
                 force[i, 1] += fz
             if dim == 3:
-                fj[jj, 0] += -fx
-                fj[jj, 1] += -fy
-                fj[jj, 2] += -fz
+                force[j, 0] += -fx
+                force[j, 1] += -fy
+                force[j, 2] += -fz
             else:
-                fj[jj, 0] += -fx
-                fj[jj, 1] += -fz
+                force[j, 0] += -fx
+                force[j, 1] += -fz
             # torque of F_t: −l (n × F_t) on both
             cx, cy, cz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
             if dim == 3:
@@ -245,11 +227,11 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             else:
                 torque[i, 0] += -li * cy
             if dim == 3:
-                tj[jj, 0] += -lj * cx
-                tj[jj, 1] += -lj * cy
-                tj[jj, 2] += -lj * cz
+                torque[j, 0] += -lj * cx
+                torque[j, 1] += -lj * cy
+                torque[j, 2] += -lj * cz
             else:
-                tj[jj, 0] += -lj * cy
+                torque[j, 0] += -lj * cy
             if mu_r > 0.0:
                 if dim == 3:
                     rx, ry, rz = hist_r[k, 0], hist_r[k, 1], hist_r[k, 2]
@@ -275,12 +257,12 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 else:
                     torque[i, 0] += my
                 if dim == 3:
-                    tj[jj, 0] += -mx
-                    tj[jj, 1] += -my
-                    tj[jj, 2] += -mz
+                    torque[j, 0] += -mx
+                    torque[j, 1] += -my
+                    torque[j, 2] += -mz
                 else:
-                    tj[jj, 0] += -my
-    return True, nx_def
+                    torque[j, 0] += -my
+    return True
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
@@ -421,22 +403,14 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
-               nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, chunks,
-               pf, pt, xk, bounds):
-    """Gravity and every pair into force/torque; serial (``chunks`` = 1), or in ``chunks``
-    chunks of rows (balanced by pair count) run in parallel.
-
-    A chunk owns its rows' elements: it adds directly into their force and torque, and a pair
-    reaching into a later chunk (j beyond the chunk's rows; j > i always, so never an earlier
-    one) is deferred to ``pf``/``pt`` (M, D)/(M, R) and added after the parallel loop, chunk
-    by chunk in row order. No element is written by two threads, and the sums are done in an
-    order fixed by the list and the chunk count: results depend on ``chunks``, never on
-    thread scheduling. With the elements in cell order (``Simulation`` sorts them) few pairs
-    cross a chunk boundary, so the deferred share is a few per cent. ``xk`` (M,) int64 and
-    ``bounds`` (chunks + 1,) int64 are scratch; nothing here allocates."""
+               nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, fbuf, tbuf):
+    """Gravity and every pair into force/torque; serial, or in C = fbuf.shape[0] > 1 chunks of
+    rows (balanced by pair count) run in parallel, each adding into its own buffer, then
+    summed in chunk order — so results depend on C, never on thread scheduling."""
     n, dim = pos.shape
     rdim = omega.shape[1]
-    if chunks <= 1:
+    nc = fbuf.shape[0]
+    if nc <= 1:
         for i in range(n):
             m = mass[i]
             if dim == 3:
@@ -445,61 +419,47 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
             else:
                 force[i, 0], force[i, 1] = m * gx, m * gz
                 torque[i, 0] = 0.0
-        ok, _ = _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                       nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, 0, n,
-                       n, pf, pt, xk, 0)
-        return ok
-    # chunk bounds: rows split so that each chunk holds about M / chunks pairs
-    total = nb_start[n]
-    bounds[0] = 0
-    for c in range(1, chunks):
-        target = (total * c) // chunks
-        lo, hi = bounds[c - 1], n
-        while lo < hi:                      # first row whose start reaches the target
-            mid = (lo + hi) // 2
-            if nb_start[mid] < target:
-                lo = mid + 1
-            else:
-                hi = mid
-        bounds[c] = lo
-    bounds[chunks] = n
+        return _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                      nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, 0, n)
+    bounds = np.searchsorted(nb_start, np.linspace(0.0, float(nb_start[n]), nc + 1)).astype(np.int64)
+    bounds[0], bounds[nc] = 0, n
+    for c in range(1, nc):
+        bounds[c] = min(max(bounds[c], bounds[c - 1]), n)
+    oks = np.ones(nc, np.bool_)
+    for c in prange(nc):
+        fb = fbuf[c]
+        tb = tbuf[c]
+        fb[:, :] = 0.0
+        tb[:, :] = 0.0
+        oks[c] = _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, fb, tb, nb_start, nb_j,
+                        hist_t, hist_r, hist_b, max_overlap_fraction, status, bounds[c], bounds[c + 1])
     for i in prange(n):
         m = mass[i]
+        for a in range(dim):
+            acc = 0.0
+            for c in range(nc):
+                acc += fbuf[c, i, a]
+            force[i, a] = acc
         if dim == 3:
-            force[i, 0], force[i, 1], force[i, 2] = m * gx, m * gy, m * gz
-            torque[i, 0], torque[i, 1], torque[i, 2] = 0.0, 0.0, 0.0
+            force[i, 0] += m * gx
+            force[i, 1] += m * gy
+            force[i, 2] += m * gz
         else:
-            force[i, 0], force[i, 1] = m * gx, m * gz
-            torque[i, 0] = 0.0
-    oks = 0
-    for c in prange(chunks):
-        r0, r1 = bounds[c], bounds[c + 1]
-        ok, cnt = _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                         nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status,
-                         r0, r1, r1, pf, pt, xk, nb_start[r0])
-        # the chunk's deferred count, kept where its rows' pairs start (no allocation)
-        bounds[chunks + 1 + c] = cnt
-        if not ok:
-            oks += 1
-    if oks > 0:
-        return False
-    for c in range(chunks):
-        x0 = nb_start[bounds[c]]
-        for q in range(x0, x0 + bounds[chunks + 1 + c]):
-            k = xk[q]
-            j = nb_j[k]
-            for a in range(dim):
-                force[j, a] += pf[k, a]
-            for a in range(rdim):
-                torque[j, a] += pt[k, a]
-    return True
+            force[i, 0] += m * gx
+            force[i, 1] += m * gz
+        for a in range(rdim):
+            acc = 0.0
+            for c in range(nc):
+                acc += tbuf[c, i, a]
+            torque[i, a] = acc
+    return oks.all()
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
 def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, chunks, pf, pt, xk, bounds, w_force):
+                   max_overlap_fraction, status, fbuf, tbuf, w_force):
     """Zero forces, add gravity (g = (gx, gy, gz) m/s²), every listed pair and every active wall.
 
     Walls: w_offset (W, 3) m and w_vel (W, 3) m/s (their current displacement and velocity;
@@ -507,9 +467,8 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
 
     Writes force (N, D) N and torque (N, R) N·m; updates pair and wall histories in place.
     status (4,) int64: on trouble [code, element, other element or -1 (wall: −2 − w), 0].
-    chunks: 1 runs the pair pass serially; more runs it in that many chunks in parallel, with
-    the scratch arrays pf (≥ M, D), pt (≥ M, R), xk (≥ M,) int64 and bounds
-    (2·chunks + 1,) int64 (``_pair_pass``; serially they are not used, (0, D) will do). w_force (W, 3) N: the force each wall exerts on the
+    fbuf (C, N, D), tbuf (C, N, R): per-chunk buffers of the parallel pair pass; C = 1 (shape
+    (1, 0, D) will do) runs serially. w_force (W, 3) N: the force each wall exerts on the
     elements at this step (set by the wall pass; left as it was if the pair pass tripped a
     guard)."""
     # The law is a compile-time constant inside each call below, so the compiler prunes the
@@ -517,7 +476,7 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
     if law == LAW_HOOKE:
         ok = _pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                         torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
-                        status, chunks, pf, pt, xk, bounds)
+                        status, fbuf, tbuf)
         if ok:
             _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
@@ -525,7 +484,7 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
     elif law == LAW_BINGHAM:
         ok = _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
-                        max_overlap_fraction, status, chunks, pf, pt, xk, bounds)
+                        max_overlap_fraction, status, fbuf, tbuf)
         if ok:
             _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
@@ -533,7 +492,7 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
     else:
         ok = _pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
-                        max_overlap_fraction, status, chunks, pf, pt, xk, bounds)
+                        max_overlap_fraction, status, fbuf, tbuf)
         if ok:
             _walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,

@@ -16,11 +16,10 @@ velocities in step with positions.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .forces import STATUS_NONFINITE, STATUS_OK, compute_forces
-from .neighbors import (build_neighbor_list, build_neighbor_list_parallel, build_wall_candidates,
-                        transfer_history, transfer_history_parallel, walls_moved)
+from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history, walls_moved
 
 
 @njit(cache=True)
@@ -64,47 +63,6 @@ def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_a
     return moved
 
 
-@njit(cache=True, parallel=True)
-def half_kick_parallel(vel, omega, force, torque, mass, inertia, half_dt):
-    """``half_kick`` with the elements shared among the threads (each element on its own:
-    the same result as the serial kick)."""
-    n, dim = vel.shape
-    rdim = omega.shape[1]
-    for i in prange(n):
-        a = half_dt / mass[i]
-        for c in range(dim):
-            vel[i, c] += a * force[i, c]
-        b = half_dt / inertia[i]
-        for c in range(rdim):
-            omega[i, c] += b * torque[i, c]
-
-
-@njit(cache=True, parallel=True)
-def kick_drift_parallel(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_at_build,
-                        half_skin):
-    """``kick_drift`` with the elements shared among the threads; the same result."""
-    n, dim = vel.shape
-    rdim = omega.shape[1]
-    lim = half_skin * half_skin
-    moved = 0
-    for i in prange(n):
-        a = kick_dt / mass[i]
-        d2 = 0.0
-        for c in range(dim):
-            v = vel[i, c] + a * force[i, c]
-            vel[i, c] = v
-            x = pos[i, c] + dt * v
-            pos[i, c] = x
-            d = x - pos_at_build[i, c]
-            d2 += d * d
-        if not d2 <= lim:
-            moved += 1
-        b = kick_dt / inertia[i]
-        for c in range(rdim):
-            omega[i, c] += b * torque[i, c]
-    return moved > 0
-
-
 @njit(cache=True)
 def drift(pos, vel, dt):
     n, dim = pos.shape
@@ -126,54 +84,31 @@ def advance(n_steps, law, p, dt, gx, gy, gz,
             pos, vel, omega, radius, layer, mass, inertia, force, torque,
             nb_start, nb_j, hist_t, hist_r, hist_b, pos_at_build, half_skin, reach, cell_size,
             w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, w_offset_at_build,
-            hw_t, hw_r, hw_b, max_overlap_fraction, status, chunks, pf, pt, xk, bounds,
-            w_force, w_impulse):
+            hw_t, hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, w_impulse):
     """Advance ``n_steps`` velocity-Verlet steps (see the module docstring for the order).
 
-    ``chunks`` > 1 shares the work among that many threads (``forces._pair_pass``; the
-    kicks, the neighbour build and the history transfer element by element), with the pair
-    pass's scratch ``pf``, ``pt``, ``xk`` (grown here after a rebuild when the list outgrew
-    them) and ``bounds``.
-
-    Returns (steps done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx,
-    pf, pt, xk): the neighbour and wall-candidate lists, the history arrays and the scratch
-    are new objects after a rebuild. On trouble it stops after the force
+    Returns (steps done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx):
+    the neighbour and wall-candidate lists and the history arrays are new objects after a
+    rebuild. On trouble it stops after the force
     pass of the offending step with ``status`` set (see ``forces``). ``w_force`` (W, 3) N
     holds the walls' forces on the elements at the last step; ``w_impulse`` (W, 3) N·s
     accumulates them × dt, so a monitor reads a wall's mean force over any interval."""
     rebuilds = 0
     half = 0.5 * dt
-    par = chunks > 1
     for s in range(n_steps):
         # the closing half kick of step s−1 and the opening one of step s, as one kick
-        kdt = half if s == 0 else dt
-        if par:
-            moved = kick_drift_parallel(pos, vel, omega, force, torque, mass, inertia, kdt, dt,
-                                        pos_at_build, half_skin)
-        else:
-            moved = kick_drift(pos, vel, omega, force, torque, mass, inertia, kdt, dt,
-                               pos_at_build, half_skin)
+        moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
+                           half if s == 0 else dt, dt, pos_at_build, half_skin)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_offset[w, c] += dt * w_vel[w, c]
         if moved or walls_moved(w_offset, w_offset_at_build, half_skin):
             if not all_finite(pos):
                 status[0] = STATUS_NONFINITE
-                return (s, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx,
-                        pf, pt, xk)
-            if par:
-                new_start, new_j = build_neighbor_list_parallel(pos, radius, reach, cell_size)
-                hist_t, hist_r, hist_b = transfer_history_parallel(
-                    nb_start, nb_j, hist_t, hist_r, hist_b, new_start, new_j)
-                if pf.shape[0] < new_j.shape[0]:    # scratch grows with the list, never per step
-                    cap = new_j.shape[0] + new_j.shape[0] // 2 + 16
-                    pf = np.empty((cap, pf.shape[1]))
-                    pt = np.empty((cap, pt.shape[1]))
-                    xk = np.empty(cap, np.int64)
-            else:
-                new_start, new_j = build_neighbor_list(pos, radius, reach, cell_size)
-                hist_t, hist_r, hist_b = transfer_history(nb_start, nb_j, hist_t, hist_r, hist_b,
-                                                          new_start, new_j)
+                return s, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
+            new_start, new_j = build_neighbor_list(pos, radius, reach, cell_size)
+            hist_t, hist_r, hist_b = transfer_history(nb_start, nb_j, hist_t, hist_r, hist_b,
+                                                      new_start, new_j)
             nb_start, nb_j = new_start, new_j
             w_start, w_idx = build_wall_candidates(pos, radius, reach, w_type, w_geom, w_offset,
                                                    w_active)
@@ -183,16 +118,12 @@ def advance(n_steps, law, p, dt, gx, gy, gz,
         compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                        nb_start, nb_j, hist_t, hist_r, hist_b,
                        w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                       max_overlap_fraction, status, chunks, pf, pt, xk, bounds, w_force)
+                       max_overlap_fraction, status, fbuf, tbuf, w_force)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_impulse[w, c] += dt * w_force[w, c]
         if status[0] != STATUS_OK:
-            return (s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx,
-                    pf, pt, xk)
+            return s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
     # closing half kick of the last step: velocities are in step with positions again
-    if par:
-        half_kick_parallel(vel, omega, force, torque, mass, inertia, half)
-    else:
-        half_kick(vel, omega, force, torque, mass, inertia, half)
-    return n_steps, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx, pf, pt, xk
+    half_kick(vel, omega, force, torque, mass, inertia, half)
+    return n_steps, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx

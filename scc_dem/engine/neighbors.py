@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..walls import wall_distance
 
@@ -217,109 +217,6 @@ def build_neighbor_list(pos, radius, reach, cell_size):
     fill = nb_start[:-1].copy()
     _scan(pos, radius, reach, cstart, celems, ncell, counts, fill, nb_j, True)
     return nb_start, nb_j
-
-
-@njit(cache=True)
-def _row_scan(i, pos, radius, reach, cell_of, cell_start, cell_elems, ncell, nb_j, out0, fill):
-    """Element i against the 3^D cells around its own: the partners j > i within reach,
-    counted (``fill`` False) or stored from ``nb_j[out0]`` on, ascending. Returns the count."""
-    dim = pos.shape[1]
-    n1, n2 = ncell[1], ncell[2]
-    c = cell_of[i]
-    if dim == 3:
-        k2 = c % n2
-        k1 = (c // n2) % n1
-        k0 = c // (n1 * n2)
-    else:
-        k2 = 0
-        k1 = c % n1
-        k0 = c // n1
-    d2_lo, d2_hi = (-1, 2) if dim == 3 else (0, 1)
-    cnt = 0
-    for d0 in range(-1, 2):
-        e0 = k0 + d0
-        if e0 < 0 or e0 >= ncell[0]:
-            continue
-        for d1 in range(-1, 2):
-            e1 = k1 + d1
-            if e1 < 0 or e1 >= n1:
-                continue
-            for d2 in range(d2_lo, d2_hi):
-                if dim == 3:
-                    e2 = k2 + d2
-                    if e2 < 0 or e2 >= n2:
-                        continue
-                    e = (e0 * n1 + e1) * n2 + e2
-                else:
-                    e = e0 * n1 + e1
-                for q in range(cell_start[e], cell_start[e + 1]):
-                    j = cell_elems[q]
-                    if j <= i:
-                        continue
-                    dd0 = pos[i, 0] - pos[j, 0]
-                    dd1 = pos[i, 1] - pos[j, 1]
-                    d2s = dd0 * dd0 + dd1 * dd1
-                    if dim == 3:
-                        dd2 = pos[i, 2] - pos[j, 2]
-                        d2s += dd2 * dd2
-                    lim = radius[i] + radius[j] + reach
-                    if d2s < lim * lim:
-                        if fill:
-                            # insertion into the sorted row: rows are short (a few partners)
-                            t = out0 + cnt
-                            while t > out0 and nb_j[t - 1] > j:
-                                nb_j[t] = nb_j[t - 1]
-                                t -= 1
-                            nb_j[t] = j
-                        cnt += 1
-    return cnt
-
-
-@njit(cache=True, parallel=True)
-def build_neighbor_list_parallel(pos, radius, reach, cell_size):
-    """The half list of ``build_neighbor_list`` (the same pairs, each row sorted by j),
-    built row by row in parallel: each element scans the 3^D cells around it for its
-    partners j > i, so each row is written by one thread only. Checks each pair from both
-    sides (twice the distance tests of the serial half-stencil scan) to need no reduction."""
-    n = pos.shape[0]
-    cell_of, cstart, celems, lo, size, ncell = build_cell_list(pos, cell_size)
-    counts = np.zeros(n, np.int64)
-    dummy = np.zeros(0, np.int64)
-    for i in prange(n):
-        counts[i] = _row_scan(i, pos, radius, reach, cell_of, cstart, celems, ncell, dummy, 0,
-                              False)
-    nb_start = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        nb_start[i + 1] = nb_start[i] + counts[i]
-    nb_j = np.empty(nb_start[n], np.int64)
-    for i in prange(n):
-        _row_scan(i, pos, radius, reach, cell_of, cstart, celems, ncell, nb_j, nb_start[i], True)
-    return nb_start, nb_j
-
-
-@njit(cache=True, parallel=True)
-def transfer_history_parallel(old_start, old_j, old_t, old_r, old_b, new_start, new_j):
-    """``transfer_history`` row by row in parallel (rows are independent): the same result."""
-    n = new_start.shape[0] - 1
-    m = new_j.shape[0]
-    new_t = np.zeros((m, old_t.shape[1]))
-    new_r = np.zeros((m, old_r.shape[1]))
-    new_b = np.zeros(m, np.int8)
-    for i in prange(n):
-        o0, o1 = old_start[i], old_start[i + 1]
-        if o0 == o1:
-            continue
-        for k in range(new_start[i], new_start[i + 1]):
-            j = new_j[k]
-            for q in range(o0, o1):
-                if old_j[q] == j:
-                    for a in range(old_t.shape[1]):
-                        new_t[k, a] = old_t[q, a]
-                    for a in range(old_r.shape[1]):
-                        new_r[k, a] = old_r[q, a]
-                    new_b[k] = old_b[q]
-                    break
-    return new_t, new_r, new_b
 
 
 @njit(cache=True)

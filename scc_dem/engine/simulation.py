@@ -19,14 +19,15 @@ from . import checkpoint_state as _checkpoint
 from .checkpoint_state import STATE_ARRAYS  # noqa: F401  (was defined here)
 from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, compute_forces
 from .integrate import advance, all_finite
-from .neighbors import (build_neighbor_list, build_neighbor_list_parallel, build_wall_candidates,
-                        transfer_history, transfer_history_parallel)
+from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
 from .operations import Operation
 from .state import State
 from .timestep import TimeStep
 
 # Largest chunk of steps per compiled call: keeps progress and guards responsive.
 MAX_CHUNK_STEPS = 2000
+_NO_BUFFER = {2: np.zeros((1, 0, 2)), 3: np.zeros((1, 0, 3))}
+_NO_BUFFER_ROT = {2: np.zeros((1, 0, 1)), 3: np.zeros((1, 0, 3))}
 # Energy guard: the kinetic energy may never exceed this multiple of what the system can
 # release (its initial kinetic energy plus the potential energy of its height span).
 ENERGY_GUARD_FACTOR = 2.0
@@ -100,10 +101,12 @@ class Simulation:
         self.reach = self.interaction_range + self.skin
         self.cell_size = 2.0 * float(np.max(state.radius)) + self.reach
         self.max_overlap_fraction = float(max_overlap_fraction)
-        # threads > 1: the step's passes are shared among that many threads, the pair pass in
-        # that many chunks (results depend on the chunk count, never on scheduling)
+        # threads > 1: the pair pass runs in that many chunks in parallel (results depend on
+        # the chunk count, so it is the case's setting, not the machine's core count)
         self.threads = max(1, int(threads))
-        self._pf = None
+        if self.threads > 1:
+            import numba
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
         self.step = 0
         self.time = 0.0
         self.rebuilds = 0
@@ -139,14 +142,9 @@ class Simulation:
         self.wall_force = np.zeros((len(self.walls), 3))
         self.wall_impulse = np.zeros((len(self.walls), 3))
 
-    def _neighbor_list(self):
-        s = self.state
-        build = build_neighbor_list_parallel if self.threads > 1 else build_neighbor_list
-        return build(s.position, s.radius, self.reach, self.cell_size)
-
     def _build_list(self):
         s = self.state
-        self._nb_start, self._nb_j = self._neighbor_list()
+        self._nb_start, self._nb_j = build_neighbor_list(s.position, s.radius, self.reach, self.cell_size)
         m = len(self._nb_j)
         self._hist_t = np.zeros((m, s.dimension))
         self._hist_r = np.zeros((m, s.angular_velocity.shape[1]))
@@ -167,33 +165,23 @@ class Simulation:
         after a scheduled action changed the walls, or elements were removed. Both lists then
         share one build position, which the half-skin criterion needs."""
         s = self.state
-        new_start, new_j = self._neighbor_list()
-        transfer = transfer_history_parallel if self.threads > 1 else transfer_history
-        self._hist_t, self._hist_r, self._hist_b = transfer(
+        new_start, new_j = build_neighbor_list(s.position, s.radius, self.reach, self.cell_size)
+        self._hist_t, self._hist_r, self._hist_b = transfer_history(
             self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b, new_start, new_j)
         self._nb_start, self._nb_j = new_start, new_j
         self._pos_at_build = s.position.copy()
         self._build_wall_candidates()
         self.rebuilds += 1
 
-    def _scratch(self):
-        """(chunks, pf, pt, xk, bounds): the thread count and the parallel pair pass's
-        scratch (``forces._pair_pass``), sized for the present list; ``advance`` grows it
-        when a rebuild outgrows it. Serial: empty arrays."""
+    def _buffers(self):
         s = self.state
         c = self.threads
-        rdim = s.angular_velocity.shape[1]
-        m = len(self._nb_j) if c > 1 else 0
-        if self._pf is None or self._pf.shape[0] < m or self._pf.shape[1] != s.dimension:
-            cap = m + m // 2 + 16 if c > 1 else 0
-            self._pf = np.empty((cap, s.dimension))
-            self._pt = np.empty((cap, rdim))
-            self._xk = np.empty(cap, np.int64)
-            self._bounds = np.zeros(2 * c + 1, np.int64)
-        if c > 1:
-            import numba
-            numba.set_num_threads(min(c, numba.config.NUMBA_NUM_THREADS))
-        return c, self._pf, self._pt, self._xk, self._bounds
+        if c <= 1:
+            return _NO_BUFFER[s.dimension], _NO_BUFFER_ROT[s.dimension]
+        if getattr(self, "_fbuf", None) is None or self._fbuf.shape[1] != s.n:
+            self._fbuf = np.zeros((c, s.n, s.dimension))
+            self._tbuf = np.zeros((c, s.n, s.angular_velocity.shape[1]))
+        return self._fbuf, self._tbuf
 
     def _wall_arrays(self):
         w = self.walls
@@ -215,7 +203,7 @@ class Simulation:
                        self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
                        wt, wg, wo, wv, wa, self._w_start, self._w_idx,
                        self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                       *self._scratch(), self.wall_force)
+                       *self._buffers(), self.wall_force)
         self._check_status()
 
     def _releasable_energy(self) -> float:
@@ -312,14 +300,14 @@ class Simulation:
                 self._rebuild_lists()
             wt, wg, wo, wv, wa = self._wall_arrays()
             (done, rb, self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
-             self._w_start, self._w_idx, self._pf, self._pt, self._xk) = advance(
+             self._w_start, self._w_idx) = advance(
                 n, self.law, self.params, self.dt, gx, gy, gz,
                 s.position, s.velocity, s.angular_velocity, s.radius, s.layer, s.mass, s.inertia,
                 s.force, s.torque, self._nb_start, self._nb_j, self._hist_t, self._hist_r,
                 self._hist_b, self._pos_at_build, 0.5 * self.skin, self.reach, self.cell_size,
                 wt, wg, wo, wv, wa, self._w_start, self._w_idx, self._w_offset_at_build,
                 self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                *self._scratch(), self.wall_force, self.wall_impulse)
+                *self._buffers(), self.wall_force, self.wall_impulse)
             self.step += int(done)
             self.time = self.step * self.dt
             self.rebuilds += int(rb)
