@@ -165,10 +165,9 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "stop the run when a core overlap exceeds this fraction of R (instability guard)",
         UNIT_FRACTION),
     Key("simulation", "threads", "int", 1, "",
-        "threads of a step: > 1 splits the pair pass into that many chunks of rows run in "
-        "parallel and shares the kicks and the neighbour build among them. Results are "
-        "reproducible for a given value (they differ from the serial ones by round-off); 1 "
-        "because sweeps run one process per core", AT_LEAST_ONE),
+        "threads of the pair force pass; > 1 splits it into that many chunks run in parallel. "
+        "Results are reproducible for a given value (they differ from the serial ones by "
+        "round-off); 1 because sweeps run one process per core", AT_LEAST_ONE),
     Key("simulation", "hooke_normal_stiffness_n_m", "float", 2000.0, "N/m",
         "k_n of the Hooke law (the peer benchmark's 2000)", POSITIVE),
     Key("simulation", "hooke_friction", "float", 0.5, "", "μ of the Hooke law", NON_NEGATIVE),
