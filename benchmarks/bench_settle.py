@@ -117,21 +117,27 @@ def _mean(rows, code, threads):
     return sum(v) / len(v) if v else None
 
 
+def _print_row(cells: list[str], markdown: bool, header: bool = False) -> None:
+    """One table row, as markdown or space-separated (a header: '#'-led, or with the rule)."""
+    if markdown:
+        print("| " + " | ".join(cells) + " |")
+        if header:
+            print("|" + "---|" * len(cells))
+    else:
+        print(("# " if header else "") + " ".join(cells))
+
+
 def print_comparison(rows: list[dict], markdown: bool) -> None:
     cols = ["code", "threads", "N", "steps", "wall_s", "particle_steps_per_s", "ratio_to_lammps",
             "speedup", "mean_z_final", "ke_final"]
-    if markdown:
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-    else:
-        print("# " + " ".join(cols))
+    _print_row(cols, markdown, header=True)
     for r in rows:
         ref = _mean(rows, "lammps", r["threads"])
         one = _mean(rows, r["code"], 1)
         vals = [r["code"], str(r["threads"]), str(r["n"]), str(r["steps"]), f"{r['wall_s']:.3f}",
                 f"{r['pss']:.4e}", f"{r['pss'] / ref:.3f}" if ref else "n/a",
                 f"{r['pss'] / one:.3f}" if one else "n/a", f"{r['mean_z']:.6e}", f"{r['ke']:.4e}"]
-        print(("| " + " | ".join(vals) + " |") if markdown else " ".join(vals))
+        _print_row(vals, markdown)
     print()
     print("# kinetic energy (J) at step: " + " ".join(str(s) for s in KE_STEPS))
     seen = set()
@@ -220,16 +226,12 @@ def scaling(args) -> list[dict]:
 def print_scaling(rows: list[dict], markdown: bool) -> None:
     cols = ["elements", "threads", "steps", "wall_s", "particle_steps_per_s", "listed_pairs_per_el",
             "array_bytes_per_el", "rss_growth_bytes_per_el"]
-    if markdown:
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-    else:
-        print("# " + " ".join(cols))
+    _print_row(cols, markdown, header=True)
     for r in rows:
         vals = [str(r["n"]), str(r["threads"]), str(r["steps"]), f"{r['wall_s']:.2f}",
                 f"{r['pss']:.3e}", f"{r['pairs']:.2f}", f"{r['array_bytes']:.0f}",
                 f"{r['rss_bytes']:.0f}"]
-        print(("| " + " | ".join(vals) + " |") if markdown else " ".join(vals))
+        _print_row(vals, markdown)
 
 
 def main(argv=None) -> int:

@@ -92,18 +92,8 @@ def test_killed_and_resumed_run_is_bit_identical(tmp_path, case, sets, kill_afte
     # the checkpoint holds the struck-off sample: the settling is not run again
     assert "resuming after the strike-off (from the checkpoint)" in " ".join(res.stderr.split())
     resumed = json.loads((out / f"{name}.json").read_text())
-    assert {k: v for k, v in resumed.items() if k not in VARYING} == \
-        {k: v for k, v in whole.items() if k not in VARYING}
     assert not checkpoint_path(h5).exists() and not partial_path(h5).exists()
-    a, b = read_run(tmp_path / "whole" / f"{name}.h5"), read_run(h5)
-    assert b["complete"]
-    np.testing.assert_array_equal(a["frame_steps"], b["frame_steps"])
-    for i in range(len(a["frame_steps"])):
-        for field, value in a["frame"](i).items():
-            np.testing.assert_array_equal(value, b["frame"](i)[field], err_msg=f"{field} {i}")
-    for name, series in a["observables"].items():
-        for k in ("step", "time", "value"):
-            np.testing.assert_array_equal(series[k], b["observables"][name][k], err_msg=name)
+    _same_run(tmp_path / "whole", whole, resumed, h5)
 
 
 def test_resume_without_a_checkpoint_or_of_a_complete_run_is_refused(tmp_path):
@@ -198,8 +188,8 @@ def _same_run(whole_dir: Path, whole: dict, resumed: dict, h5: Path) -> None:
         for field, value in a["frame"](i).items():
             np.testing.assert_array_equal(value, b["frame"](i)[field], err_msg=f"{field} {i}")
     for name, series in a["observables"].items():
-        np.testing.assert_array_equal(series["value"], b["observables"][name]["value"],
-                                      err_msg=name)
+        for k in ("step", "time", "value"):
+            np.testing.assert_array_equal(series[k], b["observables"][name][k], err_msg=name)
 
 
 @pytest.mark.parametrize("how,after,strike_pass,watching", [

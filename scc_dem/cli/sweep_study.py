@@ -17,18 +17,21 @@ SWEEP_SUMMARY = ("relative_spread", "relative_slump", "spread_diameter_mm", "slu
                  "ended_by", "wall_time_s")
 
 
-def _sweep_progress(outcome, done: int, total: int) -> None:
-    """One stderr line per finished variant; an error's further lines indented below."""
-    head = f"sweep [{done}/{total}] {outcome.variant.name}: "
-    if outcome.ok:
-        typer.echo(f"{head}ok ({outcome.result.get('ended_by', 'done')}, "
-                   f"{outcome.wall_time_s:.1f} s)", err=True)
-    else:
+def _progress(command: str):
+    """The progress callback of ``sweep`` or ``study``: one stderr line per finished variant
+    (an interrupted one says so, a failed one says why, its further lines indented below)."""
+    def report(outcome, done: int, total: int) -> None:
+        head = f"{command} [{done}/{total}] {outcome.variant.name}: "
+        if outcome.ok:
+            typer.echo(f"{head}ok ({outcome.result.get('ended_by', 'done')}, "
+                       f"{outcome.wall_time_s:.1f} s)", err=True)
+            return
         first, *rest = outcome.error.splitlines() or [""]
         typer.echo(f"{head}{'' if first.startswith('interrupted') else 'failed: '}{first}",
                    err=True)
         for line in rest:
             typer.echo(f"    {line}", err=True)
+    return report
 
 
 @app.command("sweep")
@@ -80,7 +83,7 @@ def sweep_command(
         where = f"on {scheduler}" if scheduler else f"{jobs or 1} at a time"
         typer.echo(f"sweep {plan.source}: {len(plan.variants)} variants of "
                    f"{', '.join(plan.keys)}, {where}", err=True)
-    on_done = None if quiet else _sweep_progress
+    on_done = None if quiet else _progress("sweep")
     try:
         outcomes = sw.run_variants(plan.variants, jobs=jobs or 1, scheduler=scheduler,
                                    on_done=on_done)
@@ -133,14 +136,6 @@ def _rel(st: dict) -> str:
         text += " ≤2σ"
     return text
 
-
-def _study_progress(outcome, done: int, total: int) -> None:
-    head = f"study [{done}/{total}] {outcome.variant.name}: "
-    if outcome.ok:
-        typer.echo(f"{head}ok ({outcome.result.get('ended_by', 'done')}, "
-                   f"{outcome.wall_time_s:.1f} s)", err=True)
-    else:
-        typer.echo(f"{head}failed: {(outcome.error.splitlines() or [''])[0]}", err=True)
 
 
 @app.command("study")
@@ -205,7 +200,7 @@ def study_command(
                    f"{len(plan.seeds)} seeds), {where}", err=True)
     try:
         outcomes = sw.run_variants(plan.sweep.variants, jobs=jobs or 1, scheduler=scheduler,
-                                   on_done=None if quiet else _study_progress)
+                                   on_done=None if quiet else _progress("study"))
     except sw.SweepInterrupted as stop:
         runs_csv = sw.write_csv(plan.sweep, sw.with_unfinished(plan.sweep.variants,
                                                                stop.outcomes),

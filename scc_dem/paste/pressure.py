@@ -270,7 +270,6 @@ def _stencil(paste, mask, cell, dim):
                     count += 1
     flat = np.empty(count, np.int64)
     nbr = -np.ones((count, 6), np.int64)
-    kind = np.zeros((count, 6), np.int8)     # 0 paste, 1 wall, 2 free surface, 3 no face (2D y)
     const = np.zeros(count)
     diag = np.zeros(count)
     for ix in range(nx):
@@ -283,10 +282,8 @@ def _stencil(paste, mask, cell, dim):
                 flat[p] = f
                 for d in range(6):
                     if dim == 2 and (d == 2 or d == 3):
-                        kind[p, d] = 3
                         continue
                     if mask[ix, iy, iz] & (1 << d):
-                        kind[p, d] = 1
                         const[p] -= _DZ[d] * cell
                         continue
                     jx, jy, jz = ix + _DX[d], iy + _DY[d], iz + _DZ[d]
@@ -294,9 +291,8 @@ def _stencil(paste, mask, cell, dim):
                         nbr[p, d] = place[(jx * ny + jy) * nz + jz]
                         diag[p] += 1.0
                     else:
-                        kind[p, d] = 2
                         diag[p] += 2.0
-    return flat, nbr, kind, const, diag
+    return flat, nbr, const, diag
 
 
 @njit(cache=True)
@@ -304,7 +300,7 @@ def solve_head(paste, mask, head, cell, dim, sweeps, omega):
     """``sweeps`` SOR sweeps of the discrete Laplace equation for the head φ (m) over the
     paste cells, in place (warm start: ``head`` as given); φ = 0 elsewhere. Returns the
     largest change of the last sweep, m."""
-    flat, nbr, kind, const, diag = _stencil(paste, mask, cell, dim)
+    flat, nbr, const, diag = _stencil(paste, mask, cell, dim)
     h = head.ravel()
     n = flat.shape[0]
     hc = np.empty(n)
