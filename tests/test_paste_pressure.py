@@ -159,3 +159,30 @@ def test_a_void_inside_the_mass_is_not_a_free_surface():
     f = element_forces(pos, paste, mask, head, cell, lo, 9.81, np.ones(len(pos)))
     assert np.all(np.abs(f[:, 1] - 9.81) < 1e-6 * 9.81)      # β·m·g everywhere, as at rest
     assert np.all(np.abs(f[:, 0]) < 1e-6 * 9.81)
+
+
+def test_wall_faces_are_retested_when_a_wall_moves():
+    """The field keeps the wall-cut faces while the grid and the walls stay put and tests
+    them anew when a wall has moved: after a moving side wall has crossed a column of
+    cells, the kept mask is what a fresh test of every face gives."""
+    dim, width = 2, 6 * D
+    pos = _lattice(dim, width, 8 * D, spacing=1.02 * D)
+    st = make_state(pos, 0.5 * D, mass=1.0e-6)
+    walls = _box(dim, width + 0.2 * D)
+    walls.add("plate", Segment((2.0 * D, 3.0 * D), (2.0 * D, 9.0 * D)))
+    p = hooke_params(2000.0, 0.3, 0.0)
+    ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
+    sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0, -9.81))
+    op = PastePressure(0.5, cell=1.5 * D, every_steps=5)
+    op.attach(sim)
+
+    def fresh():
+        return wall_faces(op.paste, op.cell, op.lo, dim, walls.type, walls.geom, walls.offset,
+                          walls.active)
+    op.update(sim)
+    before = op.mask.copy()
+    assert np.array_equal(before, fresh())
+    walls.offset[walls._index("plate")[0], 0] += 2.0 * D      # the plate moves 1.3 cells
+    op.update(sim)
+    assert not np.array_equal(op.mask, before)
+    assert np.array_equal(op.mask, fresh())

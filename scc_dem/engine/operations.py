@@ -25,6 +25,10 @@ class Operation:
     name: ClassVar[str] = "operation"
     #: attribute names of the operation's own state (plain numbers, None, dicts of them)
     STATE: ClassVar[tuple[str, ...]] = ()
+    #: True for an operation that changes the state it is called with (a force applied as a
+    #: kick): the Simulation calls those after the ones that only look, so that a writer's
+    #: frame at a step is the state before the kick (the first frame: the initial state)
+    MODIFIES_STATE: ClassVar[bool] = False
 
     def attach(self, sim) -> None:  # pragma: no cover - interface
         raise NotImplementedError

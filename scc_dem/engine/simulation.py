@@ -325,11 +325,16 @@ class Simulation:
             self._events_fired += 1
             action(self)
         snap = None
-        for ob in self._observers:
-            if ob["last"] is None or self.step - ob["last"] >= ob["every"]:
-                snap = snap or Snapshot(self)
-                ob["fn"](snap)
-                ob["last"] = self.step
+        # those that only look first, then those that change the state (Operation.MODIFIES_STATE)
+        for modifying in (False, True):
+            for ob in self._observers:
+                owner = getattr(ob["fn"], "__self__", None)
+                if bool(getattr(owner, "MODIFIES_STATE", False)) != modifying:
+                    continue
+                if ob["last"] is None or self.step - ob["last"] >= ob["every"]:
+                    snap = snap or Snapshot(self)
+                    ob["fn"](snap)
+                    ob["last"] = self.step
 
     # ---------- guards ----------
     def _check_status(self):

@@ -393,6 +393,7 @@ class PastePressure(Operation):
     (``first_sweeps``)."""
 
     name = "paste_pressure"
+    MODIFIES_STATE = True
 
     def __init__(self, share: float, cell: float, every_steps: int = 10, sweeps: int = 20,
                  first_sweeps: int = 400, omega: float = 1.8):
@@ -414,6 +415,8 @@ class PastePressure(Operation):
         self.last_change = 0.0
         self.voids_filled = 0
         self._sim = None
+        self._faces_key = None
+        self._faces = np.zeros((0, 0, 0), np.uint8)
 
     def attach(self, sim) -> None:
         g = np.asarray(sim.gravity3, float)
@@ -451,7 +454,15 @@ class PastePressure(Operation):
         else:
             wt, wg, wo, wa = (np.zeros(0, np.int64), np.zeros((0, 6)), np.zeros((0, 3)),
                               np.zeros(0, np.uint8))
-        self.mask = wall_faces(self.paste, self.cell, lo, s.dimension, wt, wg, wo, wa)
+        # the wall-cut faces depend only on the grid's placement and the walls: between two
+        # solves these mostly stay put (a static plate, a cone at rest), and the test of
+        # every face against every wall was a fifth of a 3D slump's step time
+        key = (tuple(int(v) for v in lo), tuple(int(v) for v in shape), s.dimension,
+               wt.tobytes(), wg.tobytes(), wo.tobytes(), wa.tobytes())
+        if key != self._faces_key:
+            self._faces = wall_faces(self.paste, self.cell, lo, s.dimension, wt, wg, wo, wa)
+            self._faces_key = key
+        self.mask = self._faces             # read-only below
         self.voids_filled = int(fill_enclosed_voids(self.paste, self.mask, s.dimension))
         sweeps = self.first_sweeps if self.solves == 0 else self.sweeps
         self.last_change = float(solve_head(self.paste, self.mask, head, self.cell, s.dimension,
