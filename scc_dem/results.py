@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .paste.coefficients import resolve_paste_coefficients
 
 
 def base_results(case, kind: str, sim, wall_time: float, ended_by: str, recorder,
@@ -28,6 +29,8 @@ def base_results(case, kind: str, sim, wall_time: float, ended_by: str, recorder
         "output": str(recorder.paths["h5"]) if recorder is not None else None,
         "seed": seed, "version": __version__,
         "contact_law": case.simulation.contact_law, "coarse_grain": case.simulation.coarse_grain,
+        # the coefficients the law used, the case's or the law's defaults (paste/coefficients.py)
+        "paste_coefficients": resolve_paste_coefficients(case).to_dict(),
     }
 
 

@@ -21,7 +21,12 @@ from scc_dem.output.hdf5 import partial_path
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = "cases/slump_small.toml"
-SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "output.frame_interval_s=0.05"]
+#: the small cone as these tests were timed on (the paper's law with the bond raised to 30, at
+#: most 1.5 s after the lift): the kill times below fall in the phases they name; the default
+#: law with the paste's pressure is the third case of the first test
+SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "output.frame_interval_s=0.05",
+        "--set", "simulation.contact_law=two_phase", "--set", "paste.bond_alpha_0=30",
+        "--set", "paste.bond_alpha_1=30", "--set", "test.max_time_s=1.5"]
 #: results that differ between any two runs (time, where the files went)
 VARYING = {"wall_time_s", "particle_steps_per_s", "output", "json_file"}
 runner = CliRunner()
@@ -244,14 +249,18 @@ def test_a_resumed_run_killed_again_resumes_again(tmp_path, whole_slump):
     whole_dir, whole = whole_slump
     out = tmp_path / "twice"
     assert _stop(CASE, SETS, out, "run", 3).returncode == -9
+    from scc_dem.output.checkpoint import read_checkpoint
+    t1 = read_checkpoint(checkpoint_path(out / "slump_small.h5"))["time"]
+    assert 0.85 < t1 < 0.95                      # the third checkpoint of the run, ~0.9 s
     proc = subprocess.run([sys.executable, "-c", STOPPER, CASE, *SETS, "--resume",
                            "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
                           text=True, timeout=300,
                           env=dict(os.environ, STOP_PHASE="run", STOP_AFTER="3", STOP_HOW="kill"))
     assert proc.returncode == -9, proc.stderr
-    assert "resuming from" in proc.stderr and "(t = 0.9001 s)" in proc.stderr
+    # (the console wraps long lines, the checkpoint's path among them: compare words)
+    said = " ".join(proc.stderr.split())
+    assert "resuming from" in said and f"(t = {t1:.4g} s)" in said
     h5 = out / "slump_small.h5"
-    from scc_dem.output.checkpoint import read_checkpoint
     t = read_checkpoint(checkpoint_path(h5))["time"]
     assert t > 1.15
     res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
@@ -270,6 +279,9 @@ def test_a_checkpoint_without_the_struck_off_sample_settles_again(tmp_path, whol
     whole_dir, whole = whole_slump
     out = tmp_path / "old"
     assert _stop(CASE, SETS, out, "run", 3).returncode == -9
+    from scc_dem.output.checkpoint import read_checkpoint
+    t1 = read_checkpoint(checkpoint_path(out / "slump_small.h5"))["time"]
+    assert 0.85 < t1 < 0.95                      # the third checkpoint of the run, ~0.9 s
     h5 = out / "slump_small.h5"
     with h5py.File(checkpoint_path(h5), "r+") as f:      # as an earlier version wrote it
         del f["engine/prelude"]

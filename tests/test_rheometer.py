@@ -87,7 +87,10 @@ def run_cell(tmp_path, law, extra=()):
             "--set", "test.box_width_diameters=12", "--set", "test.sample_height_diameters=10",
             "--set", "test.shear_rates_per_s=[2.0]", "--set", "test.shear_travel_diameters=3",
             "--set", "output.frame_interval_s=0", "--set", "paste.bond_alpha_0=1000",
-            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10", *extra]
+            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10",
+            # the film viscosity of the tests' cell (the default's 5 Pa·s squeezes so slowly
+            # that the tiny cell's servo reached 123 of its 1 000 Pa in the time it is given)
+            "--set", "paste.plastic_viscosity_pa_s=1", *extra]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)

@@ -100,7 +100,7 @@ def test_hopper_only_when_the_cone_cannot_hold_the_lattice():
 
 def test_end_time_is_fill_plus_lift_plus_max_time():
     c = case_with()
-    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 1.5)
+    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 2.5)
 
 
 # ----------------------------------------------------------------------------- the small case
@@ -123,25 +123,45 @@ def test_result_object_has_the_documented_keys(small_runs):
 
 def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
     for res in small_runs.values():
-        assert res["relative_spread"] > 1.2            # wider than the cone's base
+        # wider than the cone's base; N1 least (282 mm at seed 1): in the half-size cone its
+        # yield stress stands against half the standard cone's head
+        assert res["relative_spread"] > 1.5
         assert res["final_height_mm"] < res["filled_height_mm"]
         assert 0 < res["relative_slump"] < 1
         assert not res["ran_off_plate"]
         assert res["mean_speed_at_lift_mm_s"] < 20     # the fill was at rest when lifted
-        # both pastes come to rest well within the 1.5 s allowed (N1 at ~1.7 s, N4 at
-        # ~0.9 s of simulated time, lift included), so the run ends because the flow ceased
-        assert res["ended_by"] == "flow_ceased"
-        assert res["flow_ceased_at_s"] >= res["lift_started_at_s"]
-        # quiet for the hold time, and the cone's rim above the deposit (150 mm/s lift)
-        assert res["simulated_time_s"] >= res["flow_ceased_at_s"] + 0.2 - 1e-9
-        rim = 0.3 * (res["simulated_time_s"] - res["lift_started_at_s"])
-        assert rim > res["final_height_mm"] / 1e3
+        assert res["flow_ceased_at_s"] is None or res["flow_ceased_at_s"] >= res["lift_started_at_s"]
+        # the deposit has stopped spreading: its diameter over the last second of the run
+        # moved by less than a millimetre (with the default law a lone element jittering at
+        # the deposit's edge under the paste's pressure can hold the mean speed near the
+        # flow-ceased threshold, so the run may go on to max_time; the next test checks
+        # the flow-ceased ending itself)
+        with h5py.File(res["output"], "r") as f:
+            t = f["observables/spread_diameter/time"][:]
+            d = f["observables/spread_diameter/value"][:]
+        last = t >= t[-1] - 1.0
+        assert 1e3 * float(np.ptp(d[last])) < 1.0
+        assert 1e3 * float(d[-1]) == pytest.approx(res["spread_diameter_mm"], rel=0.05)
+
+
+def test_the_run_ends_when_the_flow_has_ceased(tmp_path):
+    """The flow-ceased ending, on the paper's law with the bond raised (the small case as it
+    was before the calibrated defaults): it comes to rest within 1.5 s of the lift."""
+    res = run_cli(tmp_path, "simulation.contact_law=two_phase", "paste.bond_alpha_0=30",
+                  "paste.bond_alpha_1=30", "test.max_time_s=1.5")
+    assert res["ended_by"] == "flow_ceased"
+    assert res["flow_ceased_at_s"] >= res["lift_started_at_s"]
+    # quiet for the hold time, and the cone's rim above the deposit (150 mm/s lift)
+    assert res["simulated_time_s"] >= res["flow_ceased_at_s"] + 0.2 - 1e-9
+    rim = 0.3 * (res["simulated_time_s"] - res["lift_started_at_s"])
+    assert rim > res["final_height_mm"] / 1e3
 
 
 def test_lower_cs_spreads_further(small_runs):
-    """N4 (Cs = 11 Pa) spreads further than N1 (37 Pa): with bond_alpha = 30 the gap is 46–68
-    mm on ~210–290 mm over seeds 1–5 (docs/scenes.md), so 10 % is a robust margin."""
-    assert small_runs[11]["spread_diameter_mm"] > 1.1 * small_runs[37]["spread_diameter_mm"]
+    """N4 (Cs = 11 Pa) spreads further than N1 (37 Pa), and slumps more: with the calibrated
+    defaults 391 against 282 mm at seed 1 (ratio 1.39), so 1.2× leaves room for the seed."""
+    assert small_runs[11]["spread_diameter_mm"] > 1.2 * small_runs[37]["spread_diameter_mm"]
+    assert small_runs[11]["relative_slump"] > small_runs[37]["relative_slump"]
 
 
 def test_run_ends_at_the_maximum_time_when_the_flow_goes_on(tmp_path):
@@ -270,8 +290,10 @@ def test_3d_slump_runs_to_the_end(tmp_path):
 
 #: a paste whose layers (zone B) are soft beside its bridges: scaled to ρ·V after the first
 #: strike-off, the sample compressed under the heavier weight springs up (14 % in one pass)
+#: (with the paste's pressure off, as when the spring-up was found: it is the contacts' own)
 SOFT_LAYERS = ("simulation.contact_law=two_phase_bingham", "paste.bond_alpha_0=1000",
-               "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11")
+               "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11",
+               "paste.pressure_share=0")
 
 
 def test_the_brim_full_cone_is_at_the_brim_when_lifted_and_does_not_spring_up(tmp_path):

@@ -296,7 +296,9 @@ def test_the_brim_full_funnel_is_at_the_brim_when_the_gate_opens_and_stays_there
 
     sets = ("simulation.contact_law=two_phase_bingham", "paste.bond_alpha_0=1000",
             "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11",
-            "output.frame_interval_s=0.01", "test.max_time_s=0.5")
+            # the spring-up guarded against is the contacts' own, found with the paste's
+            # pressure off
+            "paste.pressure_share=0", "output.frame_interval_s=0.01", "test.max_time_s=0.5")
     args = ["run", str(SMALL), "--json", "--quiet", "--set", f"output.directory={tmp_path}"]
     for s in sets:
         args += ["--set", s]

@@ -42,6 +42,11 @@ class Case:
             spec = getattr(self, name)
             if spec is not None:
                 out[name] = spec.as_dict()
+        # the keys left to the contact law's defaults get the values the run will use
+        from ..paste.coefficients import resolve_paste_coefficients
+        for key, value in resolve_paste_coefficients(self).to_dict().items():
+            if out["paste"].get(key) is None:
+                out["paste"][key] = value
         out["derived"] = self.mix_result.to_dict()
         return out
 

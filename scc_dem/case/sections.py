@@ -77,21 +77,23 @@ PASTE_KEYS: tuple[Key, ...] = (
         default_text="from the recipe"),
     Key("paste", "recipe", "table", DEFAULT_RECIPE, "",
         "paste components, see [paste.recipe] below", default_text="Table 2"),
-    Key("paste", "bond_alpha_0", "float", 1.0, "",
-        "α_0 in F_B0 = α_0·Cs·πR*², the force when the paste is squeezed out and the cores "
-        "are about to touch; 1 until the calibration issue fixes it", NON_NEGATIVE),
-    Key("paste", "bond_alpha_1", "float", 1.0, "",
-        "α_1 in F_B1 = α_1·Cs·πR*², the peak bridge cohesion; 1 until calibrated",
-        NON_NEGATIVE),
-    Key("paste", "yield_alpha", "float", 1.0, "",
+    Key("paste", "bond_alpha_0", "float", None, "",
+        "α_0 in F_B0 = α_0·Cs·A, the force when the paste is squeezed out and the cores "
+        "are about to touch (scc_dem/paste/coefficients.py gives the reasons of the defaults)",
+        NON_NEGATIVE, default_text="two_phase_bingham: 1000 (calibrated); two_phase: 1"),
+    Key("paste", "bond_alpha_1", "float", None, "",
+        "α_1 in F_B1 = α_1·Cs·A, the peak bridge cohesion", NON_NEGATIVE,
+        default_text="two_phase_bingham: 150 (calibrated); two_phase: 1"),
+    Key("paste", "yield_alpha", "float", None, "",
         "α_y in F_y = α_y·Cs·A, the tangential force at which a paste contact yields whatever "
         "its normal load (law two_phase_bingham; A = πR*² in 3D, thickness-consistent in 2D, "
-        "docs/model.md)", NON_NEGATIVE),
-    Key("paste", "pressure_share", "float", 0.0, "",
+        "docs/model.md)", NON_NEGATIVE, default_text="150 (calibrated)"),
+    Key("paste", "pressure_share", "float", None, "",
         "β, the share of the mixture's weight its paste carries as a pressure field instead "
         "of the grain contacts (Terzaghi's effective stress; docs/model.md §6b); 0 = off, "
-        "the contacts carry all of it. The mix's own value, 1 − V_s(ρ_s − ρ_p)/ρ, is what "
-        "`sccdem mix` reports as paste_weight_share", Check("0 … 0.99", lambda v: 0 <= v <= 0.99)),
+        "the contacts carry all of it", Check("0 … 0.99", lambda v: 0 <= v <= 0.99),
+        default_text="two_phase_bingham: the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ "
+                     "(0.910 for mix A; `sccdem mix` reports it); two_phase: 0"),
     Key("paste", "bridge_contact_angle_deg", "float", 0.0, "deg",
         "contact angle θ in Lian's rupture distance S_rup = h + (1 + θ/2)·V_b^(1/3) "
         "(θ in rad there); 0 = fully wetting paste", ANGLE),
@@ -99,8 +101,8 @@ PASTE_KEYS: tuple[Key, ...] = (
         "plastic viscosity η of the paste; when given, the zone B/C normal damping is the "
         "squeeze film 6πηR*²/h instead of from simulation.restitution; law two_phase_bingham "
         "also shears the film at η·A/h", POSITIVE,
-        default_text="two_phase: — (damping from restitution); two_phase_bingham: "
-                     "1 Pa·s"),
+        default_text="two_phase_bingham: 5 Pa·s (calibrated); two_phase: — (damping "
+                     "from restitution)"),
     Key("paste", "cohesion_ramp_fraction", "float", 0.0, "",
         "fraction of h over which the snap-in cohesion of newly touching layers ramps in; "
         "0 = the jump 0 → −F_B1 of capillary-bridge models", FRACTION),
@@ -114,7 +116,7 @@ SIMULATION_KEYS: tuple[Key, ...] = (
     Key("simulation", "dimension", "int", 2, "",
         "2 = the paper's PFC2D idealisation (discs moving in the x–z plane), 3 = spheres",
         choices=(2, 3)),
-    Key("simulation", "contact_law", "str", "two_phase", "",
+    Key("simulation", "contact_law", "str", "two_phase_bingham", "",
         "`two_phase_bingham` = the four-zone normal law with a yield-stress paste in shear "
         "(paste contacts yield at α_y·Cs·A, friction only between cores), `two_phase` = the "
         "paper's law (Coulomb on every contact), `hooke` = linear spring–dashpot (the peer "

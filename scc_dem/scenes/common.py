@@ -17,6 +17,7 @@ from ..contact import hooke_params, law_id, two_phase_params
 from ..engine import Simulation, make_state
 from ..engine.timestep import choose_time_step
 from ..mix import element_mass, sample_core_diameters
+from ..paste.coefficients import resolve_paste_coefficients
 from ..walls import WallSet
 
 
@@ -70,15 +71,14 @@ def sample_elements(case: Case, count: int, rng: np.random.Generator) -> Element
 # ----------------------------------------------------------------------------- contact law
 
 
-#: η of the paste film when the case gives none, for two_phase_bingham (docs/model.md).
-BINGHAM_DEFAULT_VISCOSITY_PA_S = 1.0
-
-
 def grain_stiffness(case: Case, elements: Elements, sample_height: float) -> float:
     """k_A, N/m: the given value, or the softest stiffness that keeps the core overlap under
     the weight of the full sample height below ``overlap_target_fraction`` of the smallest
     radius. Load per contact: F = ρ g H (2 R_out,max)² — the vertical stress at the bottom of
-    the sample over the footprint of one element (PHYSICS §3: ≈ 2·10⁻² N at the paper's mix)."""
+    the sample over the footprint of one element (PHYSICS §3: ≈ 2·10⁻² N at the paper's mix).
+    The whole weight even with the paste's pressure on: softening k_A by (1 − β) lengthened the
+    step only 1.25× (zone B, at α0 = 1000, is then the stiffest contact) and moved the small
+    cone's slump from 0.49 to 0.68 of H0."""
     sim = case.simulation
     if sim.grain_stiffness_n_m is not None:
         return float(sim.grain_stiffness_n_m)
@@ -96,24 +96,25 @@ def contact_parameters(case: Case, elements: Elements, sample_height: float):
                                  sim.hooke_friction, kt_ratio=sim.tangential_stiffness_ratio,
                                  mu_wall=sim.hooke_friction)
     bingham = sim.contact_law == "two_phase_bingham"
-    viscosity = paste.plastic_viscosity_pa_s
-    if viscosity is None:
-        viscosity = BINGHAM_DEFAULT_VISCOSITY_PA_S if bingham else 0.0
+    co = resolve_paste_coefficients(case)
     thickness = out_of_plane_thickness(case) if bingham and sim.dimension == 2 else 0.0
     return law, two_phase_params(
         k_a=grain_stiffness(case, elements, sample_height), cs=paste.characteristic_stress_pa,
-        alpha0=paste.bond_alpha_0, alpha1=paste.bond_alpha_1,
+        alpha0=co.alpha0, alpha1=co.alpha1,
         contact_angle_deg=paste.bridge_contact_angle_deg, restitution=sim.restitution,
-        viscosity=viscosity, ramp=paste.cohesion_ramp_fraction,
+        viscosity=co.viscosity_pa_s, ramp=paste.cohesion_ramp_fraction,
         kt_ratio=sim.tangential_stiffness_ratio, mu_core=sim.friction_core,
         mu_paste=sim.friction_paste, mu_wall=sim.friction_wall, mu_roll=sim.rolling_friction,
-        alpha_yield=paste.yield_alpha if bingham else 0.0, thickness_2d=thickness)
+        alpha_yield=co.yield_alpha, thickness_2d=thickness)
 
 
 def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls: WallSet,
-                    sample_height: float, log: Callable[[str], None] | None = None) -> Simulation:
+                    sample_height: float, log: Callable[[str], None] | None = None,
+                    paste_pressure: bool = True) -> Simulation:
     """The Simulation of a scene: state, law, automatic (or checked) time step, guards.
-    Prints the chosen step and its fraction of the critical step through ``log``."""
+    Prints the chosen step and its fraction of the critical step through ``log``.
+    ``paste_pressure=False`` leaves the paste's pressure off whatever the case says (the
+    first settling of a brim-full fill, scenes/strike_off.py)."""
     sim_spec = case.simulation
     velocity = omega = None
     if getattr(case, "initial", None) is not None and case.initial.state:
@@ -136,7 +137,8 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
     sim = Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
                      max_overlap_fraction=sim_spec.max_overlap_fraction,
                      threads=sim_spec.threads)
-    attach_paste_pressure(case, sim, log)
+    if paste_pressure:
+        attach_paste_pressure(case, sim, log)
     return sim
 
 
@@ -154,8 +156,8 @@ def attach_paste_pressure(case: Case, sim: Simulation, log=None):
     rheometer too: its closed cell's piston loads the contacts, so it measures the strength
     against the contacts' (effective) pressure, which is what the slump's contacts carry
     with the field on — (1 − β)·ρ·g·depth (docs/model.md §6b)."""
-    share = float(case.paste.pressure_share or 0.0)
-    if share <= 0.0 or case.simulation.contact_law == "hooke" or case.test.kind == "rheometer":
+    share = resolve_paste_coefficients(case).pressure_share
+    if share <= 0.0:
         return None
     from ..paste.pressure import PastePressure
     cell = PRESSURE_CELL_DIAMETERS * 2.0 * float(np.max(sim.state.outer_radius))

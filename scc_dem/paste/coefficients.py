@@ -1,0 +1,96 @@
+"""The coefficients a case gets when it names none: one table per contact law, with the reason.
+
+The keys ``paste.bond_alpha_0``, ``bond_alpha_1``, ``yield_alpha``, ``plastic_viscosity_pa_s``
+and ``pressure_share`` default to "the law's value"; ``resolve_paste_coefficients`` is the one
+place a scene turns that into numbers (so `sccdem check`, the run file and the contact law all
+see the same ones).
+
+two_phase_bingham (the default law) was calibrated against issue 8's item 4 with mix A and the
+pastes N1–N4 (docs/validation.md has the runs):
+- α0 = 1000: F_B0 = α0·Cs·πR*² is the force at which the paste is squeezed out and the cores
+  touch. With α0 = 1 it was ~1 % of the weight a bottom contact carries and every contact sat
+  in zone A (a frictional pile of cores); at 1000 the layers carry the buoyant weight of the
+  column (docs/validation.md §2).
+- α1 = α_y = 150: the bridge's cohesion and the paste contact's yield force, both per Cs·A.
+  A contact's stress is not the paste's: Cs is a tensile test's characteristic stress, the
+  contact area πR*² a fraction of the element's cross-section, and a network of contacts
+  resists shear by far fewer of them than a continuum's area. 150 puts the 3D spreads of
+  N1–N4 within SF1–SF3 with the paste's pressure on; 3 (a first guess) let N4 pass 1.6 m.
+- η = PLASTIC_VISCOSITY_PA_S: the paste film's plastic viscosity, sheared at v_t/h and
+  squeezed (6πηR*²/h); 1 Pa·s let the N4 cone spread past 500 mm in 0.67 s (EN 206 asks
+  t500 ≥ 1 s of any SCC class, measured SCC 1–6 s).
+- β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
+  the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
+
+two_phase (the paper's law, Coulomb on every contact) keeps the paper's uncalibrated α = 1,
+no paste pressure and the restitution damping: it is there to reproduce the paper, whose
+spread barely depends on the paste (docs/validation.md §2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: η of the paste film for two_phase_bingham when the case gives none, Pa·s
+PLASTIC_VISCOSITY_PA_S = 5.0
+
+
+@dataclass(frozen=True)
+class LawDefaults:
+    alpha0: float
+    alpha1: float
+    yield_alpha: float
+    viscosity_pa_s: float       # 0: the zone B/C damping from the restitution coefficient
+    pressure_from_mix: bool     # True: β = the mix's paste_weight_share; False: 0
+
+
+LAW_DEFAULTS = {
+    "two_phase_bingham": LawDefaults(1000.0, 150.0, 150.0, PLASTIC_VISCOSITY_PA_S, True),
+    "two_phase": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
+    "hooke": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
+}
+
+
+@dataclass(frozen=True)
+class PasteCoefficients:
+    """What the contact law and the paste's pressure of one run use."""
+    alpha0: float
+    alpha1: float
+    yield_alpha: float
+    viscosity_pa_s: float
+    pressure_share: float
+
+    def to_dict(self) -> dict:
+        return {"bond_alpha_0": self.alpha0, "bond_alpha_1": self.alpha1,
+                "yield_alpha": self.yield_alpha,
+                # None: no film viscosity, the zone B/C damping comes from the restitution
+                "plastic_viscosity_pa_s": self.viscosity_pa_s or None,
+                "pressure_share": self.pressure_share}
+
+
+def resolve_paste_coefficients(case) -> PasteCoefficients:
+    """The case's values where it gives them, the law's defaults (above) where not. The
+    yield coefficient only acts in two_phase_bingham; the paste's pressure is never on with
+    the Hooke benchmark law or in the rheometer."""
+    law = case.simulation.contact_law
+    d = LAW_DEFAULTS[law]
+    p = case.paste
+
+    def given(value, default):
+        return float(default if value is None else value)
+
+    share = p.pressure_share
+    if share is None:
+        share = case.mix_result.paste_weight_share if d.pressure_from_mix else 0.0
+    if law == "hooke" or case.test.kind == "rheometer":
+        # the Hooke benchmark has no paste; the rheometer's piston loads the contacts, so it
+        # measures the strength against the effective pressure (docs/model.md §6b)
+        share = 0.0
+    return PasteCoefficients(
+        alpha0=given(p.bond_alpha_0, d.alpha0), alpha1=given(p.bond_alpha_1, d.alpha1),
+        yield_alpha=given(p.yield_alpha, d.yield_alpha) if law == "two_phase_bingham" else 0.0,
+        viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
+        pressure_share=float(share))
+
+
+__all__ = ["LAW_DEFAULTS", "LawDefaults", "PasteCoefficients", "PLASTIC_VISCOSITY_PA_S",
+           "resolve_paste_coefficients"]

@@ -1,0 +1,61 @@
+"""The coefficients a case gets when it names none (scc_dem/paste/coefficients.py,
+docs/model.md §6c): the calibrated law's table, the paper's law's, what a case gives, and
+where the paste's pressure is never on."""
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from scc_dem.case import load_case
+from scc_dem.cli import app
+from scc_dem.paste.coefficients import LAW_DEFAULTS, resolve_paste_coefficients
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ROOT / "cases" / "slump_small.toml"
+RHEO = ROOT / "cases" / "rheometer_N3.toml"
+
+
+def test_the_default_law_is_the_calibrated_one():
+    case = load_case(SMALL)
+    assert case.simulation.contact_law == "two_phase_bingham"
+    co = resolve_paste_coefficients(case)
+    d = LAW_DEFAULTS["two_phase_bingham"]
+    assert (co.alpha0, co.alpha1, co.yield_alpha, co.viscosity_pa_s) == \
+        (d.alpha0, d.alpha1, d.yield_alpha, d.viscosity_pa_s)
+    # β from the mix: 1 − V_s(ρ_s − ρ_p)/ρ, 0.910 for mix A
+    assert co.pressure_share == pytest.approx(case.mix_result.paste_weight_share)
+    assert co.pressure_share == pytest.approx(0.910, abs=1e-3)
+
+
+def test_the_papers_law_keeps_its_own_defaults():
+    co = resolve_paste_coefficients(load_case(SMALL, ["simulation.contact_law=two_phase"]))
+    assert (co.alpha0, co.alpha1, co.yield_alpha, co.viscosity_pa_s, co.pressure_share) == \
+        (1.0, 1.0, 0.0, 0.0, 0.0)
+
+
+def test_a_case_value_wins_and_the_pressure_is_off_where_it_must_be():
+    co = resolve_paste_coefficients(load_case(SMALL, ["paste.bond_alpha_1=40",
+                                                      "paste.pressure_share=0",
+                                                      "paste.plastic_viscosity_pa_s=2"]))
+    assert (co.alpha1, co.pressure_share, co.viscosity_pa_s) == (40.0, 0.0, 2.0)
+    assert co.alpha0 == LAW_DEFAULTS["two_phase_bingham"].alpha0
+    # the rheometer's piston loads the contacts; the Hooke benchmark has no paste
+    assert resolve_paste_coefficients(load_case(RHEO)).pressure_share == 0.0
+    hooke = load_case(SMALL, ["simulation.contact_law=hooke", "paste.pressure_share=0.5"])
+    assert resolve_paste_coefficients(hooke).pressure_share == 0.0
+
+
+def test_check_shows_the_values_a_run_will_use():
+    res = CliRunner().invoke(app, ["check", str(SMALL), "--json"])
+    assert res.exit_code == 0, res.output
+    paste = json.loads(res.stdout)["paste"]
+    d = LAW_DEFAULTS["two_phase_bingham"]
+    assert paste["bond_alpha_0"] == d.alpha0 and paste["yield_alpha"] == d.yield_alpha
+    assert paste["plastic_viscosity_pa_s"] == d.viscosity_pa_s
+    assert 0.9 < paste["pressure_share"] < 0.92
+    res = CliRunner().invoke(app, ["check", str(SMALL), "--json", "--set",
+                                   "simulation.contact_law=two_phase"])
+    paste = json.loads(res.stdout)["paste"]
+    assert paste["bond_alpha_0"] == 1.0 and paste["plastic_viscosity_pa_s"] is None
