@@ -2,7 +2,7 @@
 """Benchmark 'scene': the two-phase slump (the runs users wait for) beside the settle scene,
 in one run, so the ratio of their rates is measured under the same load.
 
-Runs cases/slump_N3.toml (2D, real grain size) and cases/slump_N3_3d.toml (3D, coarse grain 4)
+Runs cases/slump_N3.toml (2D, real grain size) and cases/slump_N3_3d.toml (3D, coarse grain 6)
 shortened (``--fill``, ``--lift``, ``--flow`` seconds: the pour, the lift and the flow all
 happen, briefly; no strike-off, whose settling runs until the fill is at rest), then the settle scene (``--settle-steps``), each at every ``--threads``.
 One untimed warm-up per thread count loads the kernels. Prints per run: elements, steps,
@@ -25,7 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-SCENES = {"slump 2D (N3, real size)": "slump_N3.toml", "slump 3D (N3, coarse grain 4)": "slump_N3_3d.toml"}
+SCENES = {"slump 2D (N3, real size)": "slump_N3.toml", "slump 3D (N3, coarse grain 6)": "slump_N3_3d.toml"}
 
 
 def run_case(name: str, overrides: list[str], out: Path) -> dict:
