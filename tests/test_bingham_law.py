@@ -175,3 +175,33 @@ def test_coulomb_law_would_hold_the_same_pull_under_a_larger_load():
     x0 = st.position[0, 0]
     sim.run(until=0.03)
     assert abs(st.position[0, 0] - x0) < 1e-6
+
+
+def test_a_wall_contact_has_its_own_share_of_the_yield_and_the_pull():
+    """paste.wall_yield_share and wall_cohesion_share scale F_y and the bridge's pull on a
+    wall contact, not between grains: the cap at a wall is s_y·F_y in zone B, and in zone C
+    (the stretched bridge, attractive) the wall's normal force is s_c times the grains'."""
+    f_y = 3.0e-5
+    base = params(3, f_b0=1e-3, f_y=f_y)
+    p = base._replace(wall_yield_share=0.25, wall_cohesion_share=0.0)
+    h = 2 * DELTA
+    a = wall_area(3)
+    for wall in (False, True):
+        out = bingham_interaction.py_func(p, 0.5 * h, h, R, a, M, 0.0, 2, wall)
+        assert out[2] == pytest.approx(f_y * (0.25 if wall else 1.0), rel=1e-12)   # F_cap
+    s_c = 1.2 * h                                   # beyond the layers: the bridge pulls
+    grains = bingham_interaction.py_func(base, s_c, h, R, a, M, 0.0, 2, True)[0]
+    assert grains < 0.0                             # share 1: the wall pulls as a grain does
+    assert bingham_interaction.py_func(p, s_c, h, R, a, M, 0.0, 2, False)[0] == grains
+    assert bingham_interaction.py_func(p, s_c, h, R, a, M, 0.0, 2, True)[0] == 0.0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_grain_slides_off_a_wall_that_lets_the_paste_slip(dim):
+    """The pull 0.8·F_y that a floor holds (the test above) moves the grain once the floor's
+    yield share is 0.5 (its cap 0.5·F_y)."""
+    f_y = 0.3 * M * G
+    p = params(dim, f_b0=6 * M * 4 * G, f_y=f_y, eta=0.05)._replace(wall_yield_share=0.5)
+    theta = math.asin(0.8 * f_y / (M * G))
+    rows = grain_on_a_floor(dim, theta, G, p, t_end=0.03)
+    assert rows[-1, 1] - rows[0, 1] > 1e-4

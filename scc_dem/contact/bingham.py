@@ -32,6 +32,11 @@ the elastic force itself, not a spring elongation: when a contact changes zone i
 jumps (k_A/k_B ~ 10²–10⁴) and a stored elongation would turn into a force jump; the force
 is continuous (incremental form, as LIGGGHTS stores its shear history).
 
+Against a wall, F_y and the bridge's pull (the attractive part of the normal force) are
+scaled by ``wall_yield_share`` and ``wall_cohesion_share`` (both 1 by default: a wall holds
+the paste as a grain does; 0, 0: the paste slips on a dampened wall, as EN 12350-8/-9 prepare
+the plate and the funnel).
+
 Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_y, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
 C, with the paste's yield instead of the normal force in the cap: the paste bridge resists
 rolling, and that resistance does not grow with pressure either — measured with the
@@ -69,6 +74,12 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
     if zone == ZONE_D:
         return 0.0, 0.0, 0.0, 0.0, 0.0, False, 0
     f_y = p.alpha_yield * p.cs * area
+    if wall:
+        # a wall's own share of the paste's yield and pull (paste.wall_yield_share,
+        # wall_cohesion_share): a dampened steel wall lets the paste slip on it
+        f_y *= p.wall_yield_share
+        if f < 0.0:
+            f *= p.wall_cohesion_share
     kt = p.kt_ratio * k
     ct = p.viscosity * area / h if h > 0.0 else 0.0
     ct += p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
