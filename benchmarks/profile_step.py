@@ -39,19 +39,19 @@ from scc_dem.engine import simulation as S  # noqa: E402
 
 @njit(cache=True, error_model="numpy", fastmath=F.FAST, parallel=True)
 def _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
-                nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, chunks, pf, pt, xk, bounds):
+                nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf, tbuf):
     # the law as a compile-time constant, as in forces.compute_forces
     if law == LAW_HOOKE:
         return F._pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                             force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                            chunks, pf, pt, xk, bounds)
+                            fbuf, tbuf)
     elif law == LAW_BINGHAM:
         return F._pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                             force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                            chunks, pf, pt, xk, bounds)
+                            fbuf, tbuf)
     return F._pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                        chunks, pf, pt, xk, bounds)
+                        fbuf, tbuf)
 
 
 @njit(cache=True, error_model="numpy", fastmath=F.FAST)
@@ -91,7 +91,7 @@ class Profile:
                       inertia, force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
                       pos_at_build, half_skin, reach, cell_size, w_type, w_geom, w_offset, w_vel,
                       w_active, w_start, w_idx, w_offset_at_build, hw_t, hw_r, hw_b, mof, status,
-                      chunks, pf, pt, xk, bounds, w_force, w_impulse):
+                      fbuf, tbuf, w_force, w_impulse):
         """``integrate.advance`` step by step from Python, timing each phase."""
         pc = time.perf_counter
         ph = self.phase
@@ -99,11 +99,8 @@ class Profile:
         rebuilds = 0
         half = 0.5 * dt
         done = n_steps
-        par = chunks > 1
-        kick_drift = I.kick_drift_parallel if par else I.kick_drift
-        half_kick = I.half_kick_parallel if par else I.half_kick
-        build = NB.build_neighbor_list_parallel if par else NB.build_neighbor_list
-        transfer = NB.transfer_history_parallel if par else NB.transfer_history
+        kick_drift, half_kick = I.kick_drift, I.half_kick
+        build, transfer = NB.build_neighbor_list, NB.transfer_history
         for s in range(n_steps):
             t0 = pc()
             moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
@@ -119,10 +116,6 @@ class Profile:
                 new_start, new_j = build(pos, radius, reach, cell_size)
                 hist_t, hist_r, hist_b = transfer(nb_start, nb_j, hist_t, hist_r, hist_b,
                                                   new_start, new_j)
-                if par and pf.shape[0] < new_j.shape[0]:
-                    cap = new_j.shape[0] + new_j.shape[0] // 2 + 16
-                    pf, pt = np.empty((cap, pf.shape[1])), np.empty((cap, pt.shape[1]))
-                    xk = np.empty(cap, np.int64)
                 nb_start, nb_j = new_start, new_j
                 w_start, w_idx = NB.build_wall_candidates(pos, radius, reach, w_type, w_geom,
                                                           w_offset, w_active)
@@ -133,8 +126,8 @@ class Profile:
                 ph["neighbour build"] += t2 - t1
                 t1 = t2
             ok = _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                             torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, chunks,
-                             pf, pt, xk, bounds)
+                             torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf,
+                             tbuf)
             t2 = pc()
             ph["pair pass"] += t2 - t1
             if ok:
@@ -153,8 +146,7 @@ class Profile:
             ph["integration"] += pc() - t0
         wall = pc() - t_all
         self._classify(pos, radius, layer, nb_start, nb_j, hist_b)
-        return wall, (done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx,
-                      pf, pt, xk)
+        return wall, (done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx)
 
     def _classify(self, pos, radius, layer, nb_start, nb_j, hist_b):
         n = pos.shape[0]
