@@ -5,6 +5,7 @@ where the paste's pressure is never on."""
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -59,3 +60,31 @@ def test_check_shows_the_values_a_run_will_use():
                                    "simulation.contact_law=two_phase"])
     paste = json.loads(res.stdout)["paste"]
     assert paste["bond_alpha_0"] == 1.0 and paste["plastic_viscosity_pa_s"] is None
+
+
+VFUNNEL = ROOT / "cases" / "vfunnel_N1.toml"
+
+
+def test_the_paste_slips_on_the_funnel_not_on_the_plate():
+    """The walls' shares default by test: 0 in the V-funnel (the paste slides on the
+    dampened steel as a plug), 1 on the slump's plate (sheared at its yield stress, as the
+    Roussel–Coussot spread assumes); a case value wins; what the law gets is what is resolved."""
+    from scc_dem.scenes.common import contact_parameters
+
+    funnel = resolve_paste_coefficients(load_case(VFUNNEL))
+    assert (funnel.wall_yield_share, funnel.wall_cohesion_share) == (0.0, 0.0)
+    slump = resolve_paste_coefficients(load_case(SMALL))
+    assert (slump.wall_yield_share, slump.wall_cohesion_share) == (1.0, 1.0)
+    given = resolve_paste_coefficients(load_case(VFUNNEL, ["paste.wall_yield_share=0.5"]))
+    assert (given.wall_yield_share, given.wall_cohesion_share) == (0.5, 0.0)
+    # the paper's law has no yield to share: it reports 1 whatever the test
+    paper = resolve_paste_coefficients(load_case(VFUNNEL, ["simulation.contact_law=two_phase"]))
+    assert (paper.wall_yield_share, paper.wall_cohesion_share) == (1.0, 1.0)
+
+    class _Elements:      # the few fields contact_parameters reads
+        radius = np.full(3, 1e-3)
+        outer_radius = np.full(3, 1.2e-3)
+    _, params = contact_parameters(load_case(VFUNNEL), _Elements(), 0.5)
+    assert (params.wall_yield_share, params.wall_cohesion_share) == (0.0, 0.0)
+    _, params = contact_parameters(load_case(SMALL), _Elements(), 0.3)
+    assert (params.wall_yield_share, params.wall_cohesion_share) == (1.0, 1.0)

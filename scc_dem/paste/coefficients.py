@@ -21,6 +21,13 @@ pastes N1–N4 (docs/validation.md has the runs):
   t500 ≥ 1 s of any SCC class, measured SCC 1–6 s).
 - β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
   the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
+- the walls' shares of the paste's yield and pull (``paste.wall_yield_share``,
+  ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere (WALL_SLIP_TESTS). In the funnel
+  the paste slips along the dampened steel (EN 12350-9 moistens it) and the mass descends as
+  a plug: with the walls holding the paste as a grain does, the 2D N1 funnel arched over its
+  outlet with 26 % inside, with slip it emptied in 20.6 s (docs/vfunnel.md). On the slump's
+  plate the paste is sheared at its yield stress, as the Roussel–Coussot spread (PHYSICS §7)
+  assumes — a plate that let it slip would spread the sample by sliding, not by yielding.
 
 two_phase (the paper's law, Coulomb on every contact) keeps the paper's uncalibrated α = 1,
 no paste pressure and the restitution damping: it is there to reproduce the paper, whose
@@ -50,6 +57,10 @@ LAW_DEFAULTS = {
 }
 
 
+#: the tests whose walls let the paste slip by default (two_phase_bingham; reason above)
+WALL_SLIP_TESTS = frozenset({"vfunnel"})
+
+
 @dataclass(frozen=True)
 class PasteCoefficients:
     """What the contact law and the paste's pressure of one run use."""
@@ -58,13 +69,17 @@ class PasteCoefficients:
     yield_alpha: float
     viscosity_pa_s: float
     pressure_share: float
+    wall_yield_share: float = 1.0
+    wall_cohesion_share: float = 1.0
 
     def to_dict(self) -> dict:
         return {"bond_alpha_0": self.alpha0, "bond_alpha_1": self.alpha1,
                 "yield_alpha": self.yield_alpha,
                 # None: no film viscosity, the zone B/C damping comes from the restitution
                 "plastic_viscosity_pa_s": self.viscosity_pa_s or None,
-                "pressure_share": self.pressure_share}
+                "pressure_share": self.pressure_share,
+                "wall_yield_share": self.wall_yield_share,
+                "wall_cohesion_share": self.wall_cohesion_share}
 
 
 def resolve_paste_coefficients(case) -> PasteCoefficients:
@@ -85,12 +100,17 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         # the Hooke benchmark has no paste; the rheometer's piston loads the contacts, so it
         # measures the strength against the effective pressure (docs/model.md §6b)
         share = 0.0
+    bingham = law == "two_phase_bingham"
+    # only two_phase_bingham reads the shares; the other laws report 1 (nothing changed)
+    wall_default = 0.0 if bingham and case.test.kind in WALL_SLIP_TESTS else 1.0
     return PasteCoefficients(
         alpha0=given(p.bond_alpha_0, d.alpha0), alpha1=given(p.bond_alpha_1, d.alpha1),
         yield_alpha=given(p.yield_alpha, d.yield_alpha) if law == "two_phase_bingham" else 0.0,
         viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
-        pressure_share=float(share))
+        pressure_share=float(share),
+        wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
+        wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0)
 
 
 __all__ = ["LAW_DEFAULTS", "LawDefaults", "PasteCoefficients", "PLASTIC_VISCOSITY_PA_S",
-           "resolve_paste_coefficients"]
+           "resolve_paste_coefficients", "WALL_SLIP_TESTS"]

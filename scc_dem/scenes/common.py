@@ -87,8 +87,11 @@ def grain_stiffness(case: Case, elements: Elements, sample_height: float) -> flo
     return f_ref / (sim.overlap_target_fraction * float(elements.radius.min()))
 
 
-def contact_parameters(case: Case, elements: Elements, sample_height: float):
-    """(law integer, ContactParams) for the case's contact law."""
+def contact_parameters(case: Case, elements: Elements, sample_height: float,
+                       film_viscosity: bool = True):
+    """(law integer, ContactParams) for the case's contact law. ``film_viscosity=False``
+    leaves the paste film's viscosity out (the zone B/C damping then comes from the
+    restitution, as with the paper's law): the first settling of a brim-full fill."""
     sim, paste = case.simulation, case.paste
     law = law_id(sim.contact_law)
     if sim.contact_law == "hooke":
@@ -102,20 +105,21 @@ def contact_parameters(case: Case, elements: Elements, sample_height: float):
         k_a=grain_stiffness(case, elements, sample_height), cs=paste.characteristic_stress_pa,
         alpha0=co.alpha0, alpha1=co.alpha1,
         contact_angle_deg=paste.bridge_contact_angle_deg, restitution=sim.restitution,
-        viscosity=co.viscosity_pa_s, ramp=paste.cohesion_ramp_fraction,
+        viscosity=co.viscosity_pa_s if film_viscosity else 0.0, ramp=paste.cohesion_ramp_fraction,
         kt_ratio=sim.tangential_stiffness_ratio, mu_core=sim.friction_core,
         mu_paste=sim.friction_paste, mu_wall=sim.friction_wall, mu_roll=sim.rolling_friction,
         alpha_yield=co.yield_alpha, thickness_2d=thickness,
-        wall_yield_share=paste.wall_yield_share, wall_cohesion_share=paste.wall_cohesion_share)
+        wall_yield_share=co.wall_yield_share, wall_cohesion_share=co.wall_cohesion_share)
 
 
 def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls: WallSet,
                     sample_height: float, log: Callable[[str], None] | None = None,
-                    paste_pressure: bool = True) -> Simulation:
+                    paste_pressure: bool = True, film_viscosity: bool = True) -> Simulation:
     """The Simulation of a scene: state, law, automatic (or checked) time step, guards.
     Prints the chosen step and its fraction of the critical step through ``log``.
-    ``paste_pressure=False`` leaves the paste's pressure off whatever the case says (the
-    first settling of a brim-full fill, scenes/strike_off.py)."""
+    ``paste_pressure=False`` leaves the paste's pressure off whatever the case says, and
+    ``film_viscosity=False`` the paste film's viscosity (both for the first settling of a
+    brim-full fill, scenes/strike_off.py)."""
     sim_spec = case.simulation
     velocity = omega = None
     if getattr(case, "initial", None) is not None and case.initial.state:
@@ -125,7 +129,7 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
                        velocity=velocity)
     if omega is not None:
         state.angular_velocity[:] = np.asarray(omega, float).reshape(state.angular_velocity.shape)
-    law, params = contact_parameters(case, elements, sample_height)
+    law, params = contact_parameters(case, elements, sample_height, film_viscosity)
     ts = choose_time_step(law, params, state.radius, state.layer, state.mass,
                           safety=sim_spec.time_step_safety, requested=sim_spec.time_step_s,
                           force=sim_spec.force_time_step)
