@@ -150,11 +150,12 @@ def settle_and_strike_off(case, positions, elements: Elements, walls, brim: floa
     if watch["pass"] == 1:
         # the pour settles under the mixture's whole weight: with the paste's pressure on,
         # the contacts feel a tenth of it and the film's squeeze damping resists the
-        # compaction, so a 3D hopper of grains at s = 6 was still settling at its 4 s cap
-        # (the field is a property of the sample at rest, not of how it was packed); the
-        # later passes, in the run's own simulation, re-settle it with the field on
+        # compaction, so a 3D hopper of grains at s = 6 was still settling at its 4 s cap,
+        # and with the film's viscosity at 25 Pa·s it was still in its first pass after
+        # 16 min (the field and the film are properties of the sample, not of how it was
+        # packed); the later passes, in the run's own simulation, re-settle it with both
         sim = make_simulation(case, positions, elements, walls, sample_height=sample_height,
-                              log=log, paste_pressure=False)
+                              log=log, paste_pressure=False, film_viscosity=False)
     else:
         # resuming in a later pass: its simulation as the pass built it, from the sample
         # the checkpoint holds (the same elements, masses, so the same time step)
