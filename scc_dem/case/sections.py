@@ -83,21 +83,22 @@ PASTE_KEYS: tuple[Key, ...] = (
         NON_NEGATIVE, default_text="two_phase_bingham: 1000 (calibrated); two_phase: 1"),
     Key("paste", "bond_alpha_1", "float", None, "",
         "α_1 in F_B1 = α_1·Cs·A, the peak bridge cohesion", NON_NEGATIVE,
-        default_text="two_phase_bingham: 150 (calibrated); two_phase: 1"),
+        default_text="two_phase_bingham: 50 (calibrated); two_phase: 1"),
     Key("paste", "yield_alpha", "float", None, "",
         "α_y in F_y = α_y·Cs·A, the tangential force at which a paste contact yields whatever "
         "its normal load (law two_phase_bingham; A = πR*² in 3D, thickness-consistent in 2D, "
-        "docs/model.md)", NON_NEGATIVE, default_text="150 (calibrated)"),
+        "docs/model.md)", NON_NEGATIVE, default_text="50 (calibrated)"),
     Key("paste", "pressure_share", "float", None, "",
         "β, the share of the mixture's weight its paste carries as a pressure field instead "
         "of the grain contacts (Terzaghi's effective stress; docs/model.md §6b); 0 = off, "
         "the contacts carry all of it", Check("0 … 0.99", lambda v: 0 <= v <= 0.99),
         default_text="two_phase_bingham: the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ "
                      "(0.910 for mix A; `sccdem mix` reports it); two_phase: 0"),
-    Key("paste", "wall_yield_share", "float", None, "",
-        "law two_phase_bingham: the share of the paste's yield force F_y a wall contact has; "
-        "1 = a wall holds the paste as a grain does, 0 = the paste slips on the wall (the "
-        "dampened steel funnel of EN 12350-9; docs/vfunnel.md measures it)", FRACTION,
+    Key("paste", "wall_shear_share", "float", None, "",
+        "law two_phase_bingham: the share of the paste's shear resistance (its yield force F_y "
+        "and its film's viscous drag η·A/h) a wall contact has; 1 = a wall holds the paste "
+        "as a grain does, 0 = the paste slips on the wall (the dampened steel funnel of "
+        "EN 12350-9; docs/vfunnel.md measures it)", FRACTION,
         default_text="0 in the V-funnel, 1 elsewhere (scc_dem/paste/coefficients.py)"),
     Key("paste", "wall_cohesion_share", "float", None, "",
         "law two_phase_bingham: the share of a bridge's pull a wall contact has (1 = as "

@@ -32,10 +32,14 @@ the elastic force itself, not a spring elongation: when a contact changes zone i
 jumps (k_A/k_B ~ 10²–10⁴) and a stored elongation would turn into a force jump; the force
 is continuous (incremental form, as LIGGGHTS stores its shear history).
 
-Against a wall, F_y and the bridge's pull (the attractive part of the normal force) are
-scaled by ``wall_yield_share`` and ``wall_cohesion_share`` (both 1 by default: a wall holds
-the paste as a grain does; 0, 0: the paste slips on a dampened wall, as EN 12350-8/-9 prepare
-the plate and the funnel).
+Against a wall, the paste's shear resistance — its yield F_y and its film's viscous drag
+η·A/h — is scaled by ``wall_shear_share``, and the bridge's pull (the attractive part of the
+normal force) by ``wall_cohesion_share`` (1: a wall holds the paste as a grain does; 0, 0:
+the paste slips on a dampened wall over a lubricating layer, as EN 12350-9 prepares the
+funnel; the cores' friction μ_wall in zone A and the contact dashpot stay). Both shares act
+together on the shear: with the yield alone set to 0, a layer of elements on the funnel's
+63° walls still crept down at 8 mm/s under the film's drag, and the run was called blocked
+with 1.8 % left and the outlet clear.
 
 Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_y, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
 C, with the paste's yield instead of the normal force in the cap: the paste bridge resists
@@ -75,13 +79,15 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         return 0.0, 0.0, 0.0, 0.0, 0.0, False, 0
     f_y = p.alpha_yield * p.cs * area
     if wall:
-        # a wall's own share of the paste's yield and pull (paste.wall_yield_share,
+        # a wall's own share of the paste's shear and pull (paste.wall_shear_share,
         # wall_cohesion_share): a dampened steel wall lets the paste slip on it
-        f_y *= p.wall_yield_share
+        f_y *= p.wall_shear_share
         if f < 0.0:
             f *= p.wall_cohesion_share
     kt = p.kt_ratio * k
     ct = p.viscosity * area / h if h > 0.0 else 0.0
+    if wall:
+        ct *= p.wall_shear_share
     ct += p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
     if zone == ZONE_A:
         c = 2.0 * p.beta_core * math.sqrt(m_eff * k)

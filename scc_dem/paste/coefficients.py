@@ -11,21 +11,26 @@ pastes N1–N4 (docs/validation.md has the runs):
   touch. With α0 = 1 it was ~1 % of the weight a bottom contact carries and every contact sat
   in zone A (a frictional pile of cores); at 1000 the layers carry the buoyant weight of the
   column (docs/validation.md §2).
-- α1 = α_y = 150: the bridge's cohesion and the paste contact's yield force, both per Cs·A.
+- α1 = α_y = 50: the bridge's cohesion and the paste contact's yield force, both per Cs·A.
   A contact's stress is not the paste's: Cs is a tensile test's characteristic stress, the
   contact area πR*² a fraction of the element's cross-section, and a network of contacts
-  resists shear by far fewer of them than a continuum's area. 150 puts the 3D spreads of
-  N1–N4 within SF1–SF3 with the paste's pressure on; 3 (a first guess) let N4 pass 1.6 m.
+  resists shear by far fewer of them than a continuum's area. At 150 the 3D N1 cone spread
+  466 mm (below SF1), at 75 546 mm, at 50 584 mm and N4 753 mm (seed 1, s = 6): a
+  yield-stress pancake's D ∝ τ0^(−1/5) within a few per cent; 3 (a first guess) let N4 pass
+  1.6 m.
 - η = PLASTIC_VISCOSITY_PA_S: the paste film's plastic viscosity, sheared at v_t/h and
   squeezed (6πηR*²/h); 1 Pa·s let the N4 cone spread past 500 mm in 0.67 s (EN 206 asks
   t500 ≥ 1 s of any SCC class, measured SCC 1–6 s).
 - β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
   the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
-- the walls' shares of the paste's yield and pull (``paste.wall_yield_share``,
-  ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere (WALL_SLIP_TESTS). In the funnel
-  the paste slips along the dampened steel (EN 12350-9 moistens it) and the mass descends as
-  a plug: with the walls holding the paste as a grain does, the 2D N1 funnel arched over its
-  outlet with 26 % inside, with slip it emptied in 20.6 s (docs/vfunnel.md). On the slump's
+- the walls' shares of the paste's shear (yield and film drag) and pull
+  (``paste.wall_shear_share``, ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere
+  (WALL_SLIP_TESTS). In the funnel the paste slips along the dampened steel (EN 12350-9
+  moistens it) and the mass descends as a plug: with the walls holding the paste as a grain
+  does, the 2D N1 funnel arched over its outlet with 26 % inside; with the yield share 0 it
+  emptied (20.6 s at α = 150, 8.2 s at α = 50), but at N4 a layer of elements crept down the
+  63° walls under the film's drag (8 mm/s, 1.8 % left, "blocked" with the outlet clear), so
+  the share takes the drag too (docs/vfunnel.md). On the slump's
   plate the paste is sheared at its yield stress, as the Roussel–Coussot spread (PHYSICS §7)
   assumes — a plate that let it slip would spread the sample by sliding, not by yielding.
 
@@ -51,7 +56,7 @@ class LawDefaults:
 
 
 LAW_DEFAULTS = {
-    "two_phase_bingham": LawDefaults(1000.0, 150.0, 150.0, PLASTIC_VISCOSITY_PA_S, True),
+    "two_phase_bingham": LawDefaults(1000.0, 50.0, 50.0, PLASTIC_VISCOSITY_PA_S, True),
     "two_phase": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
     "hooke": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
 }
@@ -69,7 +74,7 @@ class PasteCoefficients:
     yield_alpha: float
     viscosity_pa_s: float
     pressure_share: float
-    wall_yield_share: float = 1.0
+    wall_shear_share: float = 1.0
     wall_cohesion_share: float = 1.0
 
     def to_dict(self) -> dict:
@@ -78,7 +83,7 @@ class PasteCoefficients:
                 # None: no film viscosity, the zone B/C damping comes from the restitution
                 "plastic_viscosity_pa_s": self.viscosity_pa_s or None,
                 "pressure_share": self.pressure_share,
-                "wall_yield_share": self.wall_yield_share,
+                "wall_shear_share": self.wall_shear_share,
                 "wall_cohesion_share": self.wall_cohesion_share}
 
 
@@ -108,7 +113,7 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         yield_alpha=given(p.yield_alpha, d.yield_alpha) if law == "two_phase_bingham" else 0.0,
         viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
         pressure_share=float(share),
-        wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
+        wall_shear_share=given(p.wall_shear_share, wall_default) if bingham else 1.0,
         wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0)
 
 
