@@ -209,17 +209,27 @@ def test_a_grain_slides_off_a_wall_that_lets_the_paste_slip(dim):
 
 def test_a_slipping_wall_shares_the_films_drag_too():
     """wall_shear_share scales the film's viscous drag η·A/h on a wall contact as it scales
-    F_y (a slipping wall does not shear the paste at any rate); between grains it stays."""
-    base = params(3, f_b0=1e-3, f_y=3.0e-5, eta=0.05)
+    F_y, and off the cores the contact's tangential dashpot too (a slipping wall does not
+    shear the paste at any rate); between grains, and the dashpot where the cores touch,
+    stay."""
+    base = params(3, f_b0=1e-3, f_y=3.0e-5, eta=0.05)._replace(tangential_damping=True)
     h = 2 * DELTA
     a = wall_area(3)
-    grains = bingham_interaction.py_func(base, 0.5 * h, h, R, a, M, 0.0, 2, True)[3]
-    half = base._replace(wall_shear_share=0.5)
-    # c_t = η·A/h (the film) + the contact dashpot (not the paste's: it stays)
-    none = base._replace(wall_shear_share=0.0)
-    dashpot = bingham_interaction.py_func(none, 0.5 * h, h, R, a, M, 0.0, 2, True)[3]
-    film = grains - dashpot
-    assert film == pytest.approx(0.05 * a / h, rel=1e-9)
-    assert bingham_interaction.py_func(half, 0.5 * h, h, R, a, M, 0.0, 2, True)[3] == \
-        pytest.approx(dashpot + 0.5 * film, rel=1e-12)
-    assert bingham_interaction.py_func(none, 0.5 * h, h, R, a, M, 0.0, 2, False)[3] == grains
+
+    def c_t(p, s_n, wall):
+        return bingham_interaction.py_func(p, s_n, h, R, a, M, 0.0, 2, wall)[3]
+
+    film = 0.05 * a / h
+    full = c_t(base, 0.5 * h, True)            # zone B against a wall, share 1
+    dashpot = full - film
+    assert dashpot > 0.0
+    half, none = base._replace(wall_shear_share=0.5), base._replace(wall_shear_share=0.0)
+    assert c_t(half, 0.5 * h, True) == pytest.approx(0.5 * full, rel=1e-12)
+    assert c_t(none, 0.5 * h, True) == 0.0
+    assert c_t(none, 0.5 * h, False) == full       # between grains: unchanged
+    # zone A (the cores overlap): the dashpot stays, the film is shared
+    overlap = -1e-7
+    full_a = c_t(base, overlap, True)
+    film_a = full_a - c_t(none, overlap, True)
+    assert film_a == pytest.approx(film, rel=1e-9)
+    assert c_t(none, overlap, True) > 0.0

@@ -32,14 +32,15 @@ the elastic force itself, not a spring elongation: when a contact changes zone i
 jumps (k_A/k_B ~ 10²–10⁴) and a stored elongation would turn into a force jump; the force
 is continuous (incremental form, as LIGGGHTS stores its shear history).
 
-Against a wall, the paste's shear resistance — its yield F_y and its film's viscous drag
-η·A/h — is scaled by ``wall_shear_share``, and the bridge's pull (the attractive part of the
-normal force) by ``wall_cohesion_share`` (1: a wall holds the paste as a grain does; 0, 0:
-the paste slips on a dampened wall over a lubricating layer, as EN 12350-9 prepares the
-funnel; the cores' friction μ_wall in zone A and the contact dashpot stay). Both shares act
-together on the shear: with the yield alone set to 0, a layer of elements on the funnel's
-63° walls still crept down at 8 mm/s under the film's drag, and the run was called blocked
-with 1.8 % left and the outlet clear.
+Against a wall, the paste's shear resistance — its yield F_y, its film's viscous drag
+η·A/h and, in zones B and C, the contact's tangential dashpot — is scaled by
+``wall_shear_share``, and the bridge's pull (the attractive part of the normal force) by
+``wall_cohesion_share`` (1: a wall holds the paste as a grain does; 0, 0: the paste slips on
+a dampened wall over a lubricating layer, as EN 12350-9 prepares the funnel; where the cores
+touch, zone A, their friction μ_wall and the dashpot stay). The share takes all of the
+shear, not the yield alone: with the yield alone at 0, a file of elements on the funnel's
+63° walls crept down at 8 mm/s under the film's drag (1.8 % left, called blocked with the
+outlet clear), and with the film's drag shared too, at 15–20 mm/s under the dashpot's.
 
 Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_y, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
 C, with the paste's yield instead of the normal force in the cap: the paste bridge resists
@@ -85,10 +86,16 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         if f < 0.0:
             f *= p.wall_cohesion_share
     kt = p.kt_ratio * k
-    ct = p.viscosity * area / h if h > 0.0 else 0.0
+    film = p.viscosity * area / h if h > 0.0 else 0.0
+    dashpot = p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
     if wall:
-        ct *= p.wall_shear_share
-    ct += p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
+        # a slipping wall does not shear the paste at any rate: the film's drag, and off the
+        # cores (zones B, C: no Coulomb term, the spring capped at the shared F_y) the
+        # contact's tangential dashpot too; where the cores touch (zone A) the dashpot stays
+        film *= p.wall_shear_share
+        if zone != ZONE_A:
+            dashpot *= p.wall_shear_share
+    ct = film + dashpot
     if zone == ZONE_A:
         c = 2.0 * p.beta_core * math.sqrt(m_eff * k)
         mu = p.mu_wall if wall else p.mu_core
