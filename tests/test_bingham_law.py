@@ -178,12 +178,12 @@ def test_coulomb_law_would_hold_the_same_pull_under_a_larger_load():
 
 
 def test_a_wall_contact_has_its_own_share_of_the_yield_and_the_pull():
-    """paste.wall_shear_share and wall_cohesion_share scale F_y and the bridge's pull on a
+    """paste.wall_yield_share and wall_cohesion_share scale F_y and the bridge's pull on a
     wall contact, not between grains: the cap at a wall is s_y·F_y in zone B, and in zone C
     (the stretched bridge, attractive) the wall's normal force is s_c times the grains'."""
     f_y = 3.0e-5
     base = params(3, f_b0=1e-3, f_y=f_y)
-    p = base._replace(wall_shear_share=0.25, wall_cohesion_share=0.0)
+    p = base._replace(wall_yield_share=0.25, wall_cohesion_share=0.0)
     h = 2 * DELTA
     a = wall_area(3)
     for wall in (False, True):
@@ -201,17 +201,16 @@ def test_a_grain_slides_off_a_wall_that_lets_the_paste_slip(dim):
     """The pull 0.8·F_y that a floor holds (the test above) moves the grain once the floor's
     yield share is 0.5 (its cap 0.5·F_y)."""
     f_y = 0.3 * M * G
-    p = params(dim, f_b0=6 * M * 4 * G, f_y=f_y, eta=0.05)._replace(wall_shear_share=0.5)
+    p = params(dim, f_b0=6 * M * 4 * G, f_y=f_y, eta=0.05)._replace(wall_yield_share=0.5)
     theta = math.asin(0.8 * f_y / (M * G))
     rows = grain_on_a_floor(dim, theta, G, p, t_end=0.03)
     assert rows[-1, 1] - rows[0, 1] > 1e-4
 
 
-def test_a_slipping_wall_shares_the_films_drag_too():
-    """wall_shear_share scales the film's viscous drag η·A/h on a wall contact as it scales
-    F_y, and off the cores the contact's tangential dashpot too (a slipping wall does not
-    shear the paste at any rate); between grains, and the dashpot where the cores touch,
-    stay."""
+def test_a_slipping_wall_keeps_the_films_drag_and_sheds_the_dashpot():
+    """wall_yield_share scales, off the cores, the contact's tangential dashpot with F_y (it
+    damps the spring capped at F_y); the film's viscous drag η·A/h stays (the paste slides
+    over a viscous layer); between grains, and where the cores touch, nothing changes."""
     base = params(3, f_b0=1e-3, f_y=3.0e-5, eta=0.05)._replace(tangential_damping=True)
     h = 2 * DELTA
     a = wall_area(3)
@@ -223,13 +222,9 @@ def test_a_slipping_wall_shares_the_films_drag_too():
     full = c_t(base, 0.5 * h, True)            # zone B against a wall, share 1
     dashpot = full - film
     assert dashpot > 0.0
-    half, none = base._replace(wall_shear_share=0.5), base._replace(wall_shear_share=0.0)
-    assert c_t(half, 0.5 * h, True) == pytest.approx(0.5 * full, rel=1e-12)
-    assert c_t(none, 0.5 * h, True) == 0.0
+    half, none = base._replace(wall_yield_share=0.5), base._replace(wall_yield_share=0.0)
+    assert c_t(half, 0.5 * h, True) == pytest.approx(film + 0.5 * dashpot, rel=1e-12)
+    assert c_t(none, 0.5 * h, True) == pytest.approx(film, rel=1e-12)
     assert c_t(none, 0.5 * h, False) == full       # between grains: unchanged
-    # zone A (the cores overlap): the dashpot stays, the film is shared
-    overlap = -1e-7
-    full_a = c_t(base, overlap, True)
-    film_a = full_a - c_t(none, overlap, True)
-    assert film_a == pytest.approx(film, rel=1e-9)
-    assert c_t(none, overlap, True) > 0.0
+    overlap = -1e-7                                # zone A: the cores touch, all stays
+    assert c_t(none, overlap, True) == c_t(base, overlap, True)

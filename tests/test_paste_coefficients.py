@@ -72,19 +72,19 @@ def test_the_paste_slips_on_the_funnel_not_on_the_plate():
     from scc_dem.scenes.common import contact_parameters
 
     funnel = resolve_paste_coefficients(load_case(VFUNNEL))
-    assert (funnel.wall_shear_share, funnel.wall_cohesion_share) == (0.0, 0.0)
+    assert (funnel.wall_yield_share, funnel.wall_cohesion_share) == (0.0, 0.0)
     slump = resolve_paste_coefficients(load_case(SMALL))
-    assert (slump.wall_shear_share, slump.wall_cohesion_share) == (1.0, 1.0)
-    given = resolve_paste_coefficients(load_case(VFUNNEL, ["paste.wall_shear_share=0.5"]))
-    assert (given.wall_shear_share, given.wall_cohesion_share) == (0.5, 0.0)
+    assert (slump.wall_yield_share, slump.wall_cohesion_share) == (1.0, 1.0)
+    given = resolve_paste_coefficients(load_case(VFUNNEL, ["paste.wall_yield_share=0.5"]))
+    assert (given.wall_yield_share, given.wall_cohesion_share) == (0.5, 0.0)
     # the paper's law has no yield to share: it reports 1 whatever the test
     paper = resolve_paste_coefficients(load_case(VFUNNEL, ["simulation.contact_law=two_phase"]))
-    assert (paper.wall_shear_share, paper.wall_cohesion_share) == (1.0, 1.0)
+    assert (paper.wall_yield_share, paper.wall_cohesion_share) == (1.0, 1.0)
 
     class _Elements:      # the few fields contact_parameters reads
         radius = np.full(3, 1e-3)
         outer_radius = np.full(3, 1.2e-3)
     _, params = contact_parameters(load_case(VFUNNEL), _Elements(), 0.5)
-    assert (params.wall_shear_share, params.wall_cohesion_share) == (0.0, 0.0)
+    assert (params.wall_yield_share, params.wall_cohesion_share) == (0.0, 0.0)
     _, params = contact_parameters(load_case(SMALL), _Elements(), 0.3)
-    assert (params.wall_shear_share, params.wall_cohesion_share) == (1.0, 1.0)
+    assert (params.wall_yield_share, params.wall_cohesion_share) == (1.0, 1.0)

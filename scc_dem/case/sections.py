@@ -94,11 +94,11 @@ PASTE_KEYS: tuple[Key, ...] = (
         "the contacts carry all of it", Check("0 … 0.99", lambda v: 0 <= v <= 0.99),
         default_text="two_phase_bingham: the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ "
                      "(0.910 for mix A; `sccdem mix` reports it); two_phase: 0"),
-    Key("paste", "wall_shear_share", "float", None, "",
-        "law two_phase_bingham: the share of the paste's shear resistance (its yield force F_y "
-        "and its film's viscous drag η·A/h) a wall contact has; 1 = a wall holds the paste "
-        "as a grain does, 0 = the paste slips on the wall (the dampened steel funnel of "
-        "EN 12350-9; docs/vfunnel.md measures it)", FRACTION,
+    Key("paste", "wall_yield_share", "float", None, "",
+        "law two_phase_bingham: the share of the paste's yield force F_y a wall contact has "
+        "(the film's viscous drag stays: the paste slides over a viscous layer); 1 = a wall "
+        "holds the paste as a grain does, 0 = the paste slips on the wall (the dampened "
+        "steel funnel of EN 12350-9; docs/vfunnel.md measures it)", FRACTION,
         default_text="0 in the V-funnel, 1 elsewhere (scc_dem/paste/coefficients.py)"),
     Key("paste", "wall_cohesion_share", "float", None, "",
         "law two_phase_bingham: the share of a bridge's pull a wall contact has (1 = as "

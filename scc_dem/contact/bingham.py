@@ -32,15 +32,15 @@ the elastic force itself, not a spring elongation: when a contact changes zone i
 jumps (k_A/k_B ~ 10²–10⁴) and a stored elongation would turn into a force jump; the force
 is continuous (incremental form, as LIGGGHTS stores its shear history).
 
-Against a wall, the paste's shear resistance — its yield F_y, its film's viscous drag
-η·A/h and, in zones B and C, the contact's tangential dashpot — is scaled by
-``wall_shear_share``, and the bridge's pull (the attractive part of the normal force) by
-``wall_cohesion_share`` (1: a wall holds the paste as a grain does; 0, 0: the paste slips on
-a dampened wall over a lubricating layer, as EN 12350-9 prepares the funnel; where the cores
-touch, zone A, their friction μ_wall and the dashpot stay). The share takes all of the
-shear, not the yield alone: with the yield alone at 0, a file of elements on the funnel's
-63° walls crept down at 8 mm/s under the film's drag (1.8 % left, called blocked with the
-outlet clear), and with the film's drag shared too, at 15–20 mm/s under the dashpot's.
+Against a wall, the paste's yield F_y — and, in zones B and C, the contact's tangential
+dashpot, which damps the spring capped at it — is scaled by ``wall_yield_share``, and the
+bridge's pull (the attractive part of the normal force) by ``wall_cohesion_share`` (1: a wall
+holds the paste as a grain does; 0, 0: the paste slips on a dampened wall, as EN 12350-9
+prepares the funnel). The film's drag η·A/h stays: the slipping paste slides over a viscous
+layer (a Navier slip law), where the cores touch (zone A) their friction μ_wall and the
+dashpot stay. Measured in the 2D V-funnel (docs/vfunnel.md): with the dashpot unshared a
+file of elements crept down the walls at 8–20 mm/s after the outlet had cleared; with the
+film's drag shared too the funnel drained in 2.5 s for both N1 and N4, the walls frictionless.
 
 Rolling: dM = −k_r·ω_rel·dt, |M| ≤ μ_r·R*·F_y, k_r = 2.25·μ_r²·R*²·k (Ai et al. 2011 model
 C, with the paste's yield instead of the normal force in the cap: the paste bridge resists
@@ -80,21 +80,19 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         return 0.0, 0.0, 0.0, 0.0, 0.0, False, 0
     f_y = p.alpha_yield * p.cs * area
     if wall:
-        # a wall's own share of the paste's shear and pull (paste.wall_shear_share,
+        # a wall's own share of the paste's shear and pull (paste.wall_yield_share,
         # wall_cohesion_share): a dampened steel wall lets the paste slip on it
-        f_y *= p.wall_shear_share
+        f_y *= p.wall_yield_share
         if f < 0.0:
             f *= p.wall_cohesion_share
     kt = p.kt_ratio * k
     film = p.viscosity * area / h if h > 0.0 else 0.0
     dashpot = p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
-    if wall:
-        # a slipping wall does not shear the paste at any rate: the film's drag, and off the
-        # cores (zones B, C: no Coulomb term, the spring capped at the shared F_y) the
-        # contact's tangential dashpot too; where the cores touch (zone A) the dashpot stays
-        film *= p.wall_shear_share
-        if zone != ZONE_A:
-            dashpot *= p.wall_shear_share
+    if wall and zone != ZONE_A:
+        # off the cores the tangential spring is capped at the wall's share of F_y, and the
+        # contact's dashpot (which damps that spring, it is not the paste's) goes with it; the
+        # film's drag stays: a slipping paste slides over a viscous layer (Navier slip)
+        dashpot *= p.wall_yield_share
     ct = film + dashpot
     if zone == ZONE_A:
         c = 2.0 * p.beta_core * math.sqrt(m_eff * k)

@@ -41,7 +41,7 @@ class ContactParams(NamedTuple):
     # --- two-phase Bingham law (contact.bingham): the paste yields in shear at its stress ---
     alpha_yield: float = 0.0     # F_y = alpha_yield·Cs·A, the paste contact's shear yield force
     thickness_2d: float = 0.0    # m, disc thickness t in 2D (A scaled by t/(R_i+R_j)); 0 in 3D
-    wall_shear_share: float = 1.0     # a wall contact's paste shear: this share of F_y, η·A/h
+    wall_yield_share: float = 1.0     # a wall contact's yield: this share of F_y (and the dashpot)
     wall_cohesion_share: float = 1.0  # a wall bridge's pull: this share of the bridge's
 
 
@@ -80,7 +80,7 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
                      mu_core: float = 0.7, mu_paste: float = 0.5, mu_wall: float | None = None,
                      mu_roll: float = 0.1, tangential_damping: bool = True,
                      alpha_yield: float = 0.0, thickness_2d: float = 0.0,
-                     wall_shear_share: float = 1.0,
+                     wall_yield_share: float = 1.0,
                      wall_cohesion_share: float = 1.0) -> ContactParams:
     """Parameters of the paper's two-phase law (PHYSICS §3–4) and of its Bingham variant
     (alpha_yield, thickness_2d and the wall shares; unused by the paper's law)."""
@@ -93,5 +93,5 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
         kt_ratio=kt_ratio, tangential_damping=1.0 if tangential_damping else 0.0,
         mu_core=mu_core, mu_paste=mu_paste, mu_wall=mu_paste if mu_wall is None else mu_wall,
         mu_roll=mu_roll, alpha_yield=alpha_yield, thickness_2d=thickness_2d,
-        wall_shear_share=wall_shear_share, wall_cohesion_share=wall_cohesion_share,
+        wall_yield_share=wall_yield_share, wall_cohesion_share=wall_cohesion_share,
     )

@@ -23,14 +23,12 @@ pastes N1–N4 (docs/validation.md has the runs):
   t500 ≥ 1 s of any SCC class, measured SCC 1–6 s).
 - β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
   the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
-- the walls' shares of the paste's shear (yield and film drag) and pull
-  (``paste.wall_shear_share``, ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere
-  (WALL_SLIP_TESTS). In the funnel the paste slips along the dampened steel (EN 12350-9
-  moistens it) and the mass descends as a plug: with the walls holding the paste as a grain
-  does, the 2D N1 funnel arched over its outlet with 26 % inside; with the yield share 0 it
-  emptied (20.6 s at α = 150, 8.2 s at α = 50), but at N4 a layer of elements crept down the
-  63° walls under the film's drag (8 mm/s, 1.8 % left, "blocked" with the outlet clear), so
-  the share takes the drag too (docs/vfunnel.md). On the slump's
+- the walls' shares of the paste's yield and pull (``paste.wall_yield_share``,
+  ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere (WALL_SLIP_TESTS). In the funnel
+  the paste slips along the dampened steel (EN 12350-9 moistens it) over a viscous layer
+  (the film's drag stays) and the mass descends as a plug: with the walls holding the paste
+  as a grain does, the 2D N1 funnel arched over its outlet with 26 % inside; with slip it
+  emptied (20.6 s at α = 150, docs/vfunnel.md; the runs at α = 50 in docs/validation.md). On the slump's
   plate the paste is sheared at its yield stress, as the Roussel–Coussot spread (PHYSICS §7)
   assumes — a plate that let it slip would spread the sample by sliding, not by yielding.
 
@@ -74,7 +72,7 @@ class PasteCoefficients:
     yield_alpha: float
     viscosity_pa_s: float
     pressure_share: float
-    wall_shear_share: float = 1.0
+    wall_yield_share: float = 1.0
     wall_cohesion_share: float = 1.0
 
     def to_dict(self) -> dict:
@@ -83,7 +81,7 @@ class PasteCoefficients:
                 # None: no film viscosity, the zone B/C damping comes from the restitution
                 "plastic_viscosity_pa_s": self.viscosity_pa_s or None,
                 "pressure_share": self.pressure_share,
-                "wall_shear_share": self.wall_shear_share,
+                "wall_yield_share": self.wall_yield_share,
                 "wall_cohesion_share": self.wall_cohesion_share}
 
 
@@ -113,7 +111,7 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         yield_alpha=given(p.yield_alpha, d.yield_alpha) if law == "two_phase_bingham" else 0.0,
         viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
         pressure_share=float(share),
-        wall_shear_share=given(p.wall_shear_share, wall_default) if bingham else 1.0,
+        wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
         wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0)
 
 
