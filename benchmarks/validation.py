@@ -160,6 +160,7 @@ def _rheometer_table(results, pastes, dim):
 
 
 def _slump_rows(results, pastes, seeds):
+    from scc_dem.references import pancake_yield_stress_3d
     from scc_dem.scenes.rheometer.scene import yield_stress_at
     rows = []
     for p in pastes:
@@ -168,7 +169,13 @@ def _slump_rows(results, pastes, seeds):
             r = results.get(("slump", p, seed))
             if r is None:
                 continue
-            row = {"paste": p, "cs": PASTES[p], "seed": seed, "r": r, "tau": None, "d_rc": None}
+            row = {"paste": p, "cs": PASTES[p], "seed": seed, "r": r, "tau": None, "d_rc": None,
+                   "tau_of_d": None}
+            if "failed" not in r and r.get("dimension") == 3 and r.get("reference_mass_kg"):
+                # the sample's density: ρ·V is its mass (the brim-full fill scales to it)
+                rho_s = r["reference_mass_kg"] / CONE_VOLUME_M3
+                row["tau_of_d"] = pancake_yield_stress_3d(r["spread_diameter_mm"] * 1e-3, rho_s, G,
+                                                          CONE_VOLUME_M3)
             if "failed" not in r and rheo and "failed" not in rheo:
                 rho = rheo["mixture_density_kg_m3"]
                 beta = (r.get("paste_coefficients") or {}).get("pressure_share", 0.0) or 0.0
@@ -204,19 +211,20 @@ def _slump_tables(rows, pastes, dim):
                    f"{mean_sd([r.get('t500_s') for r in rr])} | {ends} | "
                    f"{mean_sd([x['d_rc'] for x in g])} | {mean_sd(dev)} |")
     out += ["", "Per run:", "",
-            "| paste | seed | D (mm) | d_max / d_⊥ | H_s/H0 | t500 (s) | ended_by | filled (mm) | mass × | τ at σ' (Pa) | D_RC (mm) | wall (s) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| paste | seed | D (mm) | d_max / d_⊥ | H_s/H0 | t500 (s) | ended_by | filled (mm) | mass × | τ0 of D, RC (Pa) | τ at σ' (Pa) | D_RC (mm) | wall (s) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
         r = x["r"]
         if "failed" in r:
-            out.append(f"| {x['paste']} | {x['seed']} | failed: {r['failed'][:80]} ||||||||||")
+            out.append(f"| {x['paste']} | {x['seed']} | failed: {r['failed'][:80]} |||||||||||")
             continue
         out.append(
             f"| {x['paste']} | {x['seed']} | {r['spread_diameter_mm']:.0f} | "
             f"{_fmt(r.get('spread_diameter_max_mm'), '.0f')} / {_fmt(r.get('spread_diameter_perpendicular_mm'), '.0f')} | "
             f"{r['relative_slump']:.3f} | {_fmt(r.get('t500_s'), '.2f')} | {r['ended_by']} | "
             f"{_fmt(r.get('filled_height_mm'), '.1f')} | {_fmt(r.get('mass_scale_factor'), '.3f')} | "
-            f"{_fmt(x['tau'], '.1f')} | {_fmt(x['d_rc'], '.0f')} | {r['wall_time_s']:.0f} |")
+            f"{_fmt(x['tau_of_d'], '.1f')} | {_fmt(x['tau'], '.1f')} | {_fmt(x['d_rc'], '.0f')} | "
+            f"{r['wall_time_s']:.0f} |")
     return out + [""]
 
 
