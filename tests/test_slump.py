@@ -100,7 +100,7 @@ def test_hopper_only_when_the_cone_cannot_hold_the_lattice():
 
 def test_end_time_is_fill_plus_lift_plus_max_time():
     c = case_with()
-    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 2.5)
+    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 4.0)
 
 
 # ----------------------------------------------------------------------------- the small case
@@ -123,7 +123,7 @@ def test_result_object_has_the_documented_keys(small_runs):
 
 def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
     for res in small_runs.values():
-        # wider than the cone's base; N1 least (282 mm at seed 1): in the half-size cone its
+        # wider than the cone's base; N1 least (359 mm at seed 1): in the half-size cone its
         # yield stress stands against half the standard cone's head
         assert res["relative_spread"] > 1.5
         assert res["final_height_mm"] < res["filled_height_mm"]
@@ -131,15 +131,15 @@ def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
         assert not res["ran_off_plate"]
         assert res["mean_speed_at_lift_mm_s"] < 20     # the fill was at rest when lifted
         assert res["flow_ceased_at_s"] is None or res["flow_ceased_at_s"] >= res["lift_started_at_s"]
-        # the deposit has stopped spreading: its diameter over the last second of the run
-        # moved by less than a millimetre (with the default law a lone element jittering at
-        # the deposit's edge under the paste's pressure can hold the mean speed near the
-        # flow-ceased threshold, so the run may go on to max_time; the next test checks
-        # the flow-ceased ending itself)
+        # the deposit has stopped spreading: its diameter over the run's last 0.2 s (the
+        # flow-ceased hold) moved by less than a millimetre (with the default law a lone
+        # element jittering at the deposit's edge under the paste's pressure can hold the
+        # mean speed near the flow-ceased threshold, so the run may go on to max_time; the
+        # next test checks the flow-ceased ending itself)
         with h5py.File(res["output"], "r") as f:
             t = f["observables/spread_diameter/time"][:]
             d = f["observables/spread_diameter/value"][:]
-        last = t >= t[-1] - 1.0
+        last = t >= t[-1] - 0.2
         assert 1e3 * float(np.ptp(d[last])) < 1.0
         assert 1e3 * float(d[-1]) == pytest.approx(res["spread_diameter_mm"], rel=0.05)
 
@@ -316,9 +316,11 @@ def test_the_brim_full_cone_is_at_the_brim_when_lifted_and_does_not_spring_up(tm
     assert len(factors) == res["strike_off_passes"]
     assert res["mass_scale_factor"] == pytest.approx(float(np.prod(factors)))
     assert res["struck_mass_kg"] * res["mass_scale_factor"] == pytest.approx(res["total_mass_kg"])
-    # 0.05 s into the lift the deposit has not risen above the brim (before the passes: by
-    # 18 mm, 2.6 outer diameters)
+    # 0.05 s into the lift the deposit has not sprung up (before the passes: by 18 mm, 2.6
+    # outer diameters, above the brim); the rising cone's drag alone lifts the top by about
+    # one diameter in that time (6.3 mm with a pour settled under the film's viscosity,
+    # 7.6 mm without), so the bound is 1.5 diameters
     after = (t >= res["lift_started_at_s"] - 1e-9) & (t <= res["lift_started_at_s"] + 0.05 + 1e-6)
     assert after.sum() >= 5
-    assert 1e3 * float(np.max(h[after])) <= brim + d_out_mm
+    assert 1e3 * float(np.max(h[after])) <= brim + 1.5 * d_out_mm
     assert case.test.cone_height_mm == brim
