@@ -28,9 +28,10 @@ pastes N1–N4 (docs/validation.md has the runs):
   the paste slips along the dampened steel (EN 12350-9 moistens it) over a viscous layer
   (the film's drag stays) and the mass descends as a plug: with the walls holding the paste
   as a grain does, the 2D N1 funnel arched over its outlet with 26 % inside; with slip it
-  emptied (20.6 s at α = 150, docs/vfunnel.md; the runs at α = 50 in docs/validation.md). On the slump's
-  plate the paste is sheared at its yield stress, as the Roussel–Coussot spread (PHYSICS §7)
-  assumes — a plate that let it slip would spread the sample by sliding, not by yielding.
+  emptied (20.6 s at α = 150, docs/vfunnel.md; the runs at α = 50 in docs/validation.md).
+  On the slump's plate the paste is sheared at its yield stress, as the Roussel–Coussot
+  spread (PHYSICS §7) assumes — a plate that let it slip would spread the sample by sliding,
+  not by yielding.
 
 two_phase (the paper's law, Coulomb on every contact) keeps the paper's uncalibrated α = 1,
 no paste pressure and the restitution damping: it is there to reproduce the paper, whose
@@ -108,7 +109,7 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
     wall_default = 0.0 if bingham and case.test.kind in WALL_SLIP_TESTS else 1.0
     return PasteCoefficients(
         alpha0=given(p.bond_alpha_0, d.alpha0), alpha1=given(p.bond_alpha_1, d.alpha1),
-        yield_alpha=given(p.yield_alpha, d.yield_alpha) if law == "two_phase_bingham" else 0.0,
+        yield_alpha=given(p.yield_alpha, d.yield_alpha) if bingham else 0.0,
         viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
         pressure_share=float(share),
         wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
