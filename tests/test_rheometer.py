@@ -111,3 +111,58 @@ def test_shear_box_tells_the_frictional_law_from_the_yield_stress_law(tmp_path):
         # each normal stress within a factor of two (the fits use the measured stresses)
         for q in r["flow_curve"]:
             assert 0.5 < q["normal_stress_pa"] / q["normal_stress_target_pa"] < 2.0
+
+
+class _KelvinVoigtSample:
+    """Stand-in for a Simulation under the piston: n contacts in parallel, each a spring k
+    and a dashpot c (a paste film); the piston's displacement x (m, down) loads them,
+    F = n·(k·x + c·v). Holds what PistonServo reads (time, dt, wall_impulse, wall_force,
+    params.k_a, walls) and integrates x exactly over each call's interval."""
+
+    def __init__(self, n, k, c, dt):
+        from types import SimpleNamespace
+        import numpy as np
+        self.n, self.k, self.c, self.dt, self.x, self.time = n, k, c, dt, 0.0, 0.0
+        self.wall_impulse = np.zeros((1, 3))
+        self.wall_force = np.zeros((1, 3))
+        self.params = SimpleNamespace(k_a=k)
+        self.walls = SimpleNamespace(names=["piston"], velocity=np.zeros((1, 3)))
+        self.hook = None
+
+    def attach(self, fn, every_steps):
+        self.hook, self.every = fn, every_steps
+
+    def advance_call(self):
+        """One servo interval (every·dt) at the piston's speed, then the servo's call."""
+        v = -float(self.walls.velocity[0, 2])          # compression rate, m/s
+        tau = self.every * self.dt
+        mean = self.n * (self.k * (self.x + 0.5 * v * tau) + self.c * v)   # exact mean
+        self.x += v * tau
+        self.time += tau
+        self.wall_impulse[0, 2] -= mean * tau          # the wall's force on the elements
+        self.wall_force[0, 2] = -self.n * (self.k * self.x + self.c * v)
+        self.hook(None)
+
+
+@pytest.mark.parametrize("film", [0.0, 1.0, 100.0])
+def test_piston_servo_settles_on_its_target_whatever_the_paste_films_viscosity(film):
+    """A paste film answers a speed change at once (c·Δv): a gain set from the springs alone
+    (G = 0.3·A/(n·k·Δt)) swung the stress by ±3.5 kPa about a 30 Pa target in the real
+    cell. With G = 0.3·A/(n·(k·Δt + c)) the loop gain stays below one for any c: the stress
+    creeps up to the target (a spring and dashpot in parallel, held by a proportional
+    servo), without swinging past it."""
+    from scc_dem.scenes.rheometer.schedule import PistonServo
+    n, k, dt, every, area, target = 20, 500.0, 2e-6, 20, 5e-5, 30.0
+    c = film * k * every * dt                  # the dashpot, in multiples of k·Δt
+    sample = _KelvinVoigtSample(n, k, c, dt)
+    sample.x = 0.5 * target * area / (n * k)   # in contact, at half the target
+    servo = PistonServo(target, area, max_speed=0.01, every_steps=every, layer_count=n,
+                        stiffness=k, damping=c)
+    servo.attach(sample)
+    stresses = []
+    for _ in range(4000):
+        sample.advance_call()
+        if servo.normal_stress is not None:
+            stresses.append(servo.normal_stress)
+    assert max(stresses) <= target * 1.05              # no overshoot beyond the target
+    assert abs(stresses[-1] - target) < 0.01 * target  # and there in the end

@@ -169,7 +169,8 @@ def run(case: Case, log=None, progress=None) -> dict:
 
     def new_servo(sim):
         servo = PistonServo(test.normal_stresses_pa[0], area, max_speed, SERVO_EVERY_STEPS,
-                            layer_count=layer, stiffness=paste_stiffness(sim))
+                            layer_count=layer, stiffness=paste_stiffness(sim),
+                            damping=paste_damping(sim))
         servo.attach(sim)
         return servo
 
@@ -238,6 +239,7 @@ def _consolidated(case, box: ShearBox, positions, elements, fill_top: float,
     if at["step"] == "settle":
         sim.run(until=at["until"], progress=checkpointing)
         _no_gravity(sim, budget)
+        _piston_onto_sample(sim, box)
         servo = new_servo(sim)
         at.update(step="consolidate", **new_consolidation(sim))
     consolidate(sim, servo, case.test.consolidation_time_s, checkpointing, at)
@@ -250,21 +252,52 @@ def _consolidated(case, box: ShearBox, positions, elements, fill_top: float,
 
 
 def paste_stiffness(sim: Simulation) -> float | None:
-    """Zone-B stiffness (F_B0 + F_B1)/h of a contact of two mean elements, N/m (None: no
-    paste, e.g. the Hooke law), for the servo's gain."""
+    """Zone-B stiffness (F_B0 + F_B1)/h of a mean element's contact with a wall (R* = R,
+    h = δ), N/m (None: no paste, e.g. the Hooke law), for the servo's gain. The wall's, not
+    a pair's (R* = R/2, h = 2δ): the piston meets the sample through wall contacts, 2× (2D)
+    and 8× (3D) stiffer than a pair's — with the pair's the gain was that much too high and
+    the servo swung the stress by ±3 kPa about a 30 Pa target."""
     p, st = sim.params, sim.state
-    r_star = 0.5 * float(np.mean(st.radius))
-    h = 2.0 * float(np.mean(st.layer))
+    r_star = float(np.mean(st.radius))
+    h = float(np.mean(st.layer))
     area = math.pi * r_star ** 2
-    if p.thickness_2d > 0.0:
-        area *= p.thickness_2d / (4.0 * r_star)
+    if p.thickness_2d > 0.0:          # contact.bingham.paste_area of a wall contact
+        area *= p.thickness_2d / (2.0 * r_star)
     k = (p.alpha0 + p.alpha1) * p.cs * area / h if h > 0 else 0.0
     return k if k > 0 else None
+
+
+def paste_damping(sim: Simulation) -> float:
+    """The film's normal dashpot 6πηR*²/h of a mean element's contact with a wall (R* = R,
+    h = δ), N·s/m (0 without a paste viscosity), for the servo's gain: the piston's force
+    answers its speed through it at once. At η = 5 Pa·s it is what the servo met first — a
+    gain set from the springs alone made the piston's film force swing by ±3.5 kPa about a
+    30 Pa target (each speed change the servo made came back as c·Δv)."""
+    p, st = sim.params, sim.state
+    if p.viscosity <= 0.0:
+        return 0.0
+    r_star = float(np.mean(st.radius))
+    h = float(np.mean(st.layer))
+    # as contact.bingham evaluates it, in 2D too (the squeeze film keeps the 3D form there)
+    return 6.0 * math.pi * p.viscosity * r_star ** 2 / h if h > 0 else 0.0
 
 
 def _piston_height(sim: Simulation, box: ShearBox) -> float:
     """Height of the piston face above the floor, m: the sample's height."""
     return box.top + float(sim.walls.displacement("piston")[2])
+
+
+def _piston_onto_sample(sim: Simulation, box: ShearBox) -> None:
+    """Lower the piston onto the settled sample's highest element top. The servo's approach
+    speed (v_max, set by the lowest stress) is a few mm/s at the deposit's 30 Pa: the fill
+    settles more than that below the piston in the settling, and the consolidation's second
+    ran out before the piston touched (the sample then "consolidated at 0 Pa", and the
+    flow curve's first stage met it at full speed)."""
+    st = sim.state
+    top = float(np.max(st.position[:, -1] + st.outer_radius))
+    rows = [k for k, nme in enumerate(sim.walls.names) if nme == "piston"]
+    sim.walls.offset[rows, 2] = min(0.0, top - box.top)
+    sim.walls.version += 1
 
 
 def _no_gravity(sim: Simulation, budget: float) -> None:

@@ -10,7 +10,8 @@ looser than asked, up while it pushes harder — with the gain of the classic DE
 elements of one layer on the piston, k the stiffness of a paste contact (zone B: the
 sample's contacts carry these stresses through their paste layers), Δt the time between
 two calls, so that one call changes the force on the piston by about SERVO_GAIN of the
-error. Until the piston meets the sample (σ < 5 % of σ*) it moves at
+error; with a viscous paste the film's dashpot c answers a speed change at once (c·Δv), so
+G = SERVO_GAIN·A/(n·(k·Δt + c)). Until the piston meets the sample (σ < 5 % of σ*) it moves at
 v_max. Wall velocities are set in place (no neighbour rebuild: the half-skin criterion
 already follows moving walls).
 """
@@ -55,11 +56,13 @@ class PistonServo(Operation):
     STATE = ("target", "sideways", "last_time", "last_impulse", "normal_stress")
 
     def __init__(self, target: float, area: float, max_speed: float, every_steps: int = 20,
-                 layer_count: float = 1.0, stiffness: float | None = None):
+                 layer_count: float = 1.0, stiffness: float | None = None,
+                 damping: float = 0.0):
         self.target, self.area, self.max_speed = float(target), float(area), float(max_speed)
         self.every_steps = int(every_steps)
         self.layer_count = max(1.0, float(layer_count))
         self.stiffness = stiffness        # N/m; None: the grain stiffness k_A
+        self.damping = float(damping)     # N·s/m, the normal dashpot of one contact
         self.sideways = 0.0           # m/s, the piston follows the upper box
         self.last_time: float | None = None
         self.last_impulse = None
@@ -86,7 +89,8 @@ class PistonServo(Operation):
             vz = -self.max_speed
         else:
             k = self.stiffness or sim.params.k_a
-            gain = SERVO_GAIN * self.area / (self.layer_count * k * self.every_steps * sim.dt)
+            gain = SERVO_GAIN * self.area / (
+                self.layer_count * (k * self.every_steps * sim.dt + self.damping))
             vz = -float(np.clip(gain * err, -self.max_speed, self.max_speed))
         set_wall_velocity(sim.walls, ("piston",), (self.sideways, 0.0, vz))
 
