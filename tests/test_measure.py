@@ -298,6 +298,36 @@ def test_flow_ceased_monitor_matches_the_batch_function():
     assert t[first] - mon.ceased_at == pytest.approx(0.4, abs=0.051)
 
 
+def test_deposit_at_rest_tells_a_stopped_front_from_a_creeping_one():
+    """A front decelerating to a stop, then only vibrating (±0.05 mm at 50 Hz): at rest from
+    the stop on, once a whole hold (0.2 s) lies behind it — while a front creeping at
+    3 mm/s (threshold 2 mm/s) is never at rest, and nothing before ``after`` counts."""
+    t = np.arange(0.0, 3.0, 0.01)
+    stop = 1.5
+    radius = 0.30 - 0.05 * np.exp(-3.0 * np.minimum(t, stop))      # moving until t = 1.5
+    radius = np.where(t < stop, radius, radius[t < stop][-1]) + 5e-5 * np.sin(2 * np.pi * 50 * t)
+    height = np.full_like(t, 0.02)
+    mon = M.DepositRestMonitor(2e-3, 0.2, after=0.5)
+    flags = [mon.update(ti, 2 * ri, hi) for ti, ri, hi in zip(t, radius, height)]
+    first = flags.index(True)
+    assert not any(flags[:first]) and all(flags[first:])
+    # speed at the stop 0.05·3·e^{-4.5} = 1.7 mm/s: at rest within a hold or two of it
+    assert stop - 0.2 <= mon.ceased_at <= stop + 0.05 and t[first] - mon.ceased_at >= 0.2 - 1e-9
+    creep = M.DepositRestMonitor(2e-3, 0.2)
+    assert not any(creep.update(ti, 2 * (0.3 + 3e-3 * ti), 0.02) for ti in t)
+    # a height that keeps sinking at 3 mm/s is flow too
+    sink = M.DepositRestMonitor(2e-3, 0.2)
+    assert not any(sink.update(ti, 0.6, 0.05 - 3e-3 * ti) for ti in t)
+    # its state round-trips mid-run and it goes on to the same answer
+    half = M.DepositRestMonitor(2e-3, 0.2, after=0.5)
+    for ti, ri, hi in zip(t[:140], radius[:140], height[:140]):
+        half.update(ti, 2 * ri, hi)
+    again = M.DepositRestMonitor(2e-3, 0.2, after=0.5)
+    again.load_state_dict(half.state_dict())
+    flags2 = [again.update(ti, 2 * ri, hi) for ti, ri, hi in zip(t[140:], radius[140:], height[140:])]
+    assert flags2 == flags[140:] and again.ceased_at == mon.ceased_at
+
+
 def test_mass_above_and_flow_time():
     pos = np.array([[0.0, 0.1], [0.0, 0.6], [0.0, 0.9]])
     assert M.mass_above(pos, np.array([1.0, 2.0, 3.0]), 0.5) == 5.0

@@ -106,6 +106,32 @@ def test_flow_ceased_restored_mid_run_stops_at_the_same_time(split):
     assert second.ceased_at == whole.ceased_at
 
 
+def test_flow_ceased_sees_a_deposit_at_rest_that_still_vibrates():
+    """The mean speed stays at 5 mm/s (above the 2 mm/s threshold: elements vibrating in
+    place) but the deposit's front and height stopped at t = 1.0 s: the watch ends the run
+    one hold later, by "deposit_at_rest"; without the deposit watch it never would. Its
+    state (both monitors) round-trips mid-run."""
+    def deposit(sn):                      # front diameter, height (m): moving until 1.0 s
+        return 0.4 + 0.2 * min(sn.time, 1.0), 0.05 - 0.02 * min(sn.time, 1.0)
+    series = [(0.30 + 0.01 * k, 0.5 * 5e-3 ** 2) for k in range(300)]
+    op = FlowCeased(make_lift(), 1.0, 2e-3, 0.2, every_s=0.01, deposit=deposit)
+    op.attach(FakeSim())
+    stopped = run_flow(op, op._sim, series)
+    assert stopped is not None and stopped[0] == "flow_ceased"
+    assert op.ceased_by == "deposit_at_rest"
+    assert op.ceased_at == pytest.approx(1.0, abs=0.011) and stopped[1] == pytest.approx(1.2, abs=0.011)
+    plain = FlowCeased(make_lift(), 1.0, 2e-3, 0.2, every_s=0.01)
+    plain.attach(FakeSim())
+    assert run_flow(plain, plain._sim, series) is None and plain.ceased_by is None
+    first = FlowCeased(make_lift(), 1.0, 2e-3, 0.2, every_s=0.01, deposit=deposit)
+    first.attach(FakeSim())
+    run_flow(first, first._sim, series[:80])
+    second = FlowCeased(make_lift(), 1.0, 2e-3, 0.2, every_s=0.01, deposit=deposit)
+    second.attach(FakeSim())
+    load_operations_state([second], json.loads(json.dumps(operations_state([first]))))
+    assert run_flow(second, second._sim, series[80:]) == stopped
+
+
 def funnel_geom():
     return SimpleNamespace(outlet_width=0.065, depth=0.075, dimension=2, outlet_height=0.15,
                            taper_height=0.45, fill_height=0.6)

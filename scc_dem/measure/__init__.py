@@ -12,7 +12,7 @@ largest diameter and the one at right angles to it), :func:`spread_diameter`,
 :func:`spread_extents`, :func:`front_diameter`, :func:`deposit_height`,
 :func:`height_profile`.
 Histories and monitors: :func:`t500`, :func:`flow_ceased`, :class:`FlowCeasedMonitor`,
-:func:`mass_above`, :func:`flow_time`, :class:`DischargeMonitor`.
+:class:`DepositRestMonitor`, :func:`mass_above`, :func:`flow_time`, :class:`DischargeMonitor`.
 The analytic references the results are compared with (the Roussel–Coussot pancake, the
 slump regime, Beverloo's discharge) are in ``references.py``.
 """
@@ -21,11 +21,12 @@ from .deposit import (GAP_DIAMETERS, BAND_DIAMETERS, CELL_DIAMETERS, WINDOW_DIAM
                       DIRECTIONS, deposit_mask, spread_extents, SpreadDiameters,
                       spread_diameters, spread_diameter, front_diameter, deposit_height,
                       height_profile)
-from .history import (t500, flow_ceased, FlowCeasedMonitor, mass_above, flow_time,
-                      DischargeMonitor)
+from .history import (t500, flow_ceased, FlowCeasedMonitor, DepositRestMonitor, mass_above,
+                      flow_time, DischargeMonitor)
 
 __all__ = ["GAP_DIAMETERS", "BAND_DIAMETERS", "CELL_DIAMETERS", "WINDOW_DIAMETERS",
            "DIRECTIONS", "deposit_mask", "spread_extents", "SpreadDiameters",
            "spread_diameters", "spread_diameter", "front_diameter", "deposit_height",
-           "height_profile", "t500", "flow_ceased", "FlowCeasedMonitor", "mass_above",
+           "height_profile", "t500", "flow_ceased", "FlowCeasedMonitor", "DepositRestMonitor",
+           "mass_above",
            "flow_time", "DischargeMonitor"]

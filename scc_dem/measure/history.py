@@ -97,6 +97,53 @@ class FlowCeasedMonitor:
         self.below_since, self.ceased_at = state["below_since"], state["ceased_at"]
 
 
+class DepositRestMonitor:
+    """The deposit at rest, from its shape rather than its kinetic energy: feed
+    ``update(time, front_diameter, height)`` in time order; True from the sample at which,
+    over the last ``hold`` s, the front's radius and the height have each moved by less than
+    ``speed_threshold``·``hold`` (and then True for good). ``ceased_at`` is the start of that
+    window. Samples before ``after`` are ignored.
+
+    Why beside :class:`FlowCeasedMonitor`: the mean speed √(2·KE/M) cannot tell flow from a
+    vibration in place. In the 3D slumps the front stopped 4 s before the run's end
+    (623 mm from t = 5.6 s on) while the mean speed stayed at 2–5 mm/s: the elements
+    jittered (median net displacement 0.01 mm in 2 s at a median speed of ~1 mm/s)."""
+
+    def __init__(self, speed_threshold: float, hold: float, *, after: float | None = None):
+        if speed_threshold <= 0 or hold < 0:
+            raise ValueError("speed_threshold must be positive, hold not negative")
+        self.speed_threshold, self.hold, self.after = float(speed_threshold), float(hold), after
+        self.samples: list[list[float]] = []        # [time, front radius, height], the window
+        self.ceased_at: float | None = None
+
+    def update(self, time: float, front_diameter: float, height: float) -> bool:
+        if self.ceased_at is not None:
+            return True
+        if self.after is not None and time < self.after:
+            return False
+        self.samples.append([float(time), 0.5 * float(front_diameter), float(height)])
+        # keep the newest sample at least ``hold`` old as the window's start
+        while len(self.samples) > 1 and self.samples[1][0] <= time - self.hold:
+            self.samples.pop(0)
+        t0 = self.samples[0][0]
+        if time - t0 < self.hold - 1e-12:
+            return False
+        tol = self.speed_threshold * (time - t0)
+        window = np.asarray(self.samples)
+        moved = window[:, 1:].max(axis=0) - window[:, 1:].min(axis=0)
+        if np.all(moved < tol):
+            self.ceased_at = t0
+            return True
+        return False
+
+    def state_dict(self) -> dict:
+        return {"samples": [list(s) for s in self.samples], "ceased_at": self.ceased_at}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.samples = [list(s) for s in state["samples"]]
+        self.ceased_at = state["ceased_at"]
+
+
 def mass_above(pos, mass, vertical_level: float) -> float:
     """Mass, kg, of the elements whose centre is above ``vertical_level`` (m), e.g. the
     material still in the V-funnel above its gate. ``mass`` is (N,) or a scalar."""

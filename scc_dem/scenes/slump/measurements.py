@@ -38,6 +38,19 @@ def observables(geom: ConeGeometry):
     return observe
 
 
+def front_and_height(geom: ConeGeometry):
+    """``f(snapshot) -> (front diameter, height at the axis)``, m: what
+    ``schedule.FlowCeased`` watches for the deposit at rest."""
+    dim, centre = geom.dimension, geom.centre
+
+    def observe(snap):
+        p, r = snap.position, snap.outer_radius
+        mask = measure.deposit_mask(p, r, dim)
+        return (measure.front_diameter(p, r, dim, centre, mask=mask),
+                measure.deposit_height(p, r, dim, centre, mask=mask))
+    return observe
+
+
 def final_measurements(pos, r_out, dim, geom: ConeGeometry, test):
     """The deposit at the end: (result keys, profile positions m, profile heights m)."""
     mask = measure.deposit_mask(pos, r_out, dim)

@@ -22,7 +22,7 @@ from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_of
 from ..filling import fill_scene
 from ..recording import Recorder
 from .geometry import ConeGeometry, fill, settled_height_estimate
-from .measurements import final_measurements, observables, t500
+from .measurements import final_measurements, front_and_height, observables, t500
 from .schedule import ConeLift, FlowCeased
 
 KIND = "slump"
@@ -80,7 +80,8 @@ def run(case: Case, log=None, progress=None) -> dict:
     if struck is not None:
         recorder.prelude = struck.outcome()     # the run's checkpoints hold the sample
     ceased = FlowCeased(lift, total_mass, test.si("flow_ceased_speed_mm_s"),
-                        test.flow_ceased_hold_s, every_s=case.output.observable_interval_s)
+                        test.flow_ceased_hold_s, every_s=case.output.observable_interval_s,
+                        deposit=front_and_height(geom))
     ceased.attach(sim)
 
     status, wall = recorder.run(sim, progress, until=lift.end + test.max_time_s)
@@ -99,6 +100,8 @@ def run(case: Case, log=None, progress=None) -> dict:
         "slump_from_filled_mm": ((settled * 1e3 - final["final_height_mm"])
                                  if settled is not None else None),
         "flow_ceased_at_s": ceased.ceased_at if ended_by == "flow_ceased" else None,
+        # "mean_speed" or "deposit_at_rest" (its front and height stopped; schedule.py)
+        "flow_ceased_by": ceased.ceased_by if ended_by == "flow_ceased" else None,
         "lift_started_at_s": lift.start,
         "mean_speed_at_lift_mm_s": (lift.settled_speed * 1e3 if lift.settled_speed is not None
                                     else None),

@@ -10,6 +10,12 @@ the cone, clear of the deposit, is still rising); the run then stops (reason
 "flow_ceased") as soon as the cone's rim is above every element, or else once the cone has
 been gone for the hold time too, so that whatever it carried has fallen. Motion that
 resumes before then starts the watch afresh.
+
+Once the cone is gone the watch also follows the deposit's shape (``deposit``: its front
+diameter and its height at the axis, ``measure.DepositRestMonitor``): the flow has ceased
+too when over the hold both have moved slower than the same speed — the mean speed cannot
+tell flow from elements vibrating in place, which kept the 3D slumps "flowing" for 4 s after
+their front had stopped. ``ceased_by`` says which of the two saw it first.
 """
 from __future__ import annotations
 
@@ -73,15 +79,19 @@ class FlowCeased(Operation):
     "flow_ceased" (module docstring). ``ceased_at``: start of the quiet spell, s."""
 
     name = "flow_ceased"
-    STATE = ("detector",)
+    STATE = ("detector", "rest")
 
     def __init__(self, lift: ConeLift, total_mass: float, threshold: float, hold: float,
-                 every_s: float):
+                 every_s: float, deposit=None):
         self.lift = lift
         self.total_mass, self.threshold, self.hold = float(total_mass), threshold, hold
         self.every_s = every_s
         self.stop_after = lift.end + hold
         self.detector = self._new_detector()
+        # deposit(snap) -> (front diameter, height), m; None: the mean speed alone
+        self.deposit = deposit
+        self.rest = (measure.DepositRestMonitor(threshold, hold, after=lift.end)
+                     if deposit is not None else None)
 
     def _new_detector(self):
         return measure.FlowCeasedMonitor(self.total_mass, self.threshold, self.hold,
@@ -89,7 +99,19 @@ class FlowCeased(Operation):
 
     @property
     def ceased_at(self) -> float | None:
-        return self.detector.ceased_at
+        times = [t for t in (self.detector.ceased_at,
+                             self.rest.ceased_at if self.rest is not None else None)
+                 if t is not None]
+        return min(times) if times else None
+
+    @property
+    def ceased_by(self) -> str | None:
+        """"mean_speed" or "deposit_at_rest" (the deposit's front and height), whichever
+        ceased first; None while flowing."""
+        t = self.ceased_at
+        if t is None:
+            return None
+        return "mean_speed" if self.detector.ceased_at == t else "deposit_at_rest"
 
     def attach(self, sim) -> None:
         self._sim = sim
@@ -103,10 +125,14 @@ class FlowCeased(Operation):
     def _watch(self, snap) -> None:
         sim = self._sim
         ke = snap.kinetic_energy
-        if not self.detector.update(snap.time, ke):
+        quiet = self.detector.update(snap.time, ke)
+        at_rest = False
+        if self.rest is not None and snap.time >= self.lift.end:
+            at_rest = self.rest.update(snap.time, *self.deposit(snap))
+        if not (quiet or at_rest):
             return
         if snap.time >= self.stop_after - 0.5 * sim.dt or self._cone_clear(snap):
             sim.request_stop("flow_ceased")
-        elif math.sqrt(2.0 * ke / self.total_mass) >= self.threshold:
+        elif not at_rest and math.sqrt(2.0 * ke / self.total_mass) >= self.threshold:
             self.detector = self._new_detector()
             self.detector.update(snap.time, ke)
