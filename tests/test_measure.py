@@ -318,6 +318,9 @@ def test_deposit_at_rest_tells_a_stopped_front_from_a_creeping_one():
     # a height that keeps sinking at 3 mm/s is flow too
     sink = M.DepositRestMonitor(2e-3, 0.2)
     assert not any(sink.update(ti, 0.6, 0.05 - 3e-3 * ti) for ti in t)
+    # the front stands still but the deposit still spreads the other way (D at 6 mm/s)
+    spread = M.DepositRestMonitor(2e-3, 0.2)
+    assert not any(spread.update(ti, 0.62, 0.05, 0.5 + 6e-3 * ti) for ti in t)
     # its state round-trips mid-run and it goes on to the same answer
     half = M.DepositRestMonitor(2e-3, 0.2, after=0.5)
     for ti, ri, hi in zip(t[:140], radius[:140], height[:140]):

@@ -99,10 +99,12 @@ class FlowCeasedMonitor:
 
 class DepositRestMonitor:
     """The deposit at rest, from its shape rather than its kinetic energy: feed
-    ``update(time, front_diameter, height)`` in time order; True from the sample at which,
-    over the last ``hold`` s, the front's radius and the height have each moved by less than
-    ``speed_threshold``·``hold`` (and then True for good). ``ceased_at`` is the start of that
-    window. Samples before ``after`` are ignored.
+    ``update(time, front_diameter, height, spread_diameter)`` in time order (the spread
+    optional); True from the sample at which, over the last ``hold`` s, the front's radius,
+    the height and half the spread have each moved by less than ``speed_threshold``·``hold``
+    (and then True for good). ``ceased_at`` is the start of that window. Samples before
+    ``after`` are ignored. The spread as well as the front: the front (the farthest element)
+    can stand still while the deposit still spreads the other way.
 
     Why beside :class:`FlowCeasedMonitor`: the mean speed √(2·KE/M) cannot tell flow from a
     vibration in place. In the 3D slumps the front stopped 4 s before the run's end
@@ -113,15 +115,19 @@ class DepositRestMonitor:
         if speed_threshold <= 0 or hold < 0:
             raise ValueError("speed_threshold must be positive, hold not negative")
         self.speed_threshold, self.hold, self.after = float(speed_threshold), float(hold), after
-        self.samples: list[list[float]] = []        # [time, front radius, height], the window
+        self.samples: list[list[float]] = []   # [time, front radius, height(, D/2)], the window
         self.ceased_at: float | None = None
 
-    def update(self, time: float, front_diameter: float, height: float) -> bool:
+    def update(self, time: float, front_diameter: float, height: float,
+               spread_diameter: float | None = None) -> bool:
         if self.ceased_at is not None:
             return True
         if self.after is not None and time < self.after:
             return False
-        self.samples.append([float(time), 0.5 * float(front_diameter), float(height)])
+        sample = [float(time), 0.5 * float(front_diameter), float(height)]
+        if spread_diameter is not None:
+            sample.append(0.5 * float(spread_diameter))
+        self.samples.append(sample)
         # keep the newest sample at least ``hold`` old as the window's start
         while len(self.samples) > 1 and self.samples[1][0] <= time - self.hold:
             self.samples.pop(0)

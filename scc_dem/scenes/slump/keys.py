@@ -28,7 +28,7 @@ KEYS = kind_keys(
         NON_NEGATIVE),
     Key("test", "flow_ceased_speed_mm_s", "float", 2.0, "mm/s",
         "flow has ceased when the mean element speed, from the kinetic energy, stays below "
-        "this — or, once the cone is gone, the deposit's front radius and height move slower "
+        "this — or, once the cone is gone, the deposit's front radius, D/2 and height move slower "
         "than this —", POSITIVE),
     Key("test", "flow_ceased_hold_s", "float", 0.2, "s", "… for this long", NON_NEGATIVE),
     Key("test", "max_time_s", "float", 10.0, "s",

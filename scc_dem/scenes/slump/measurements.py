@@ -38,17 +38,15 @@ def observables(geom: ConeGeometry):
     return observe
 
 
-def front_and_height(geom: ConeGeometry):
-    """``f(snapshot) -> (front diameter, height at the axis)``, m: what
+def deposit_shape(geom: ConeGeometry):
+    """``f(snapshot) -> (front diameter, height at the axis, spread D)``, m: what
     ``schedule.FlowCeased`` watches for the deposit at rest."""
-    dim, centre = geom.dimension, geom.centre
+    observe = observables(geom)
 
-    def observe(snap):
-        p, r = snap.position, snap.outer_radius
-        mask = measure.deposit_mask(p, r, dim)
-        return (measure.front_diameter(p, r, dim, centre, mask=mask),
-                measure.deposit_height(p, r, dim, centre, mask=mask))
-    return observe
+    def shape(snap):
+        o = observe(snap)
+        return o["front_diameter"], o["deposit_height"], o["spread_diameter"]
+    return shape
 
 
 def final_measurements(pos, r_out, dim, geom: ConeGeometry, test):

@@ -22,7 +22,7 @@ from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_of
 from ..filling import fill_scene
 from ..recording import Recorder
 from .geometry import ConeGeometry, fill, settled_height_estimate
-from .measurements import final_measurements, front_and_height, observables, t500
+from .measurements import final_measurements, deposit_shape, observables, t500
 from .schedule import ConeLift, FlowCeased
 
 KIND = "slump"
@@ -81,7 +81,7 @@ def run(case: Case, log=None, progress=None) -> dict:
         recorder.prelude = struck.outcome()     # the run's checkpoints hold the sample
     ceased = FlowCeased(lift, total_mass, test.si("flow_ceased_speed_mm_s"),
                         test.flow_ceased_hold_s, every_s=case.output.observable_interval_s,
-                        deposit=front_and_height(geom))
+                        deposit=deposit_shape(geom))
     ceased.attach(sim)
 
     status, wall = recorder.run(sim, progress, until=lift.end + test.max_time_s)

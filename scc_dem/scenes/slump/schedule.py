@@ -12,8 +12,9 @@ been gone for the hold time too, so that whatever it carried has fallen. Motion 
 resumes before then starts the watch afresh.
 
 Once the cone is gone the watch also follows the deposit's shape (``deposit``: its front
-diameter and its height at the axis, ``measure.DepositRestMonitor``): the flow has ceased
-too when over the hold both have moved slower than the same speed — the mean speed cannot
+diameter, its height at the axis and its spread D, ``measure.DepositRestMonitor``): the
+flow has ceased too when over the hold the front's radius, the height and D/2 have each
+moved slower than the same speed — the mean speed cannot
 tell flow from elements vibrating in place, which kept the 3D slumps "flowing" for 4 s after
 their front had stopped. ``ceased_by`` says which of the two saw it first.
 """
@@ -88,7 +89,7 @@ class FlowCeased(Operation):
         self.every_s = every_s
         self.stop_after = lift.end + hold
         self.detector = self._new_detector()
-        # deposit(snap) -> (front diameter, height), m; None: the mean speed alone
+        # deposit(snap) -> (front diameter, height, spread D), m; None: the mean speed alone
         self.deposit = deposit
         self.rest = (measure.DepositRestMonitor(threshold, hold, after=lift.end)
                      if deposit is not None else None)
