@@ -151,6 +151,7 @@ def test_the_run_ends_when_the_flow_has_ceased(tmp_path):
                   "paste.bond_alpha_1=30", "test.max_time_s=1.5")
     assert res["ended_by"] == "flow_ceased"
     assert res["flow_ceased_at_s"] >= res["lift_started_at_s"]
+    assert res["flow_ceased_by"] in ("mean_speed", "deposit_at_rest")
     # quiet for the hold time, and the cone's rim above the deposit (150 mm/s lift)
     assert res["simulated_time_s"] >= res["flow_ceased_at_s"] + 0.2 - 1e-9
     rim = 0.3 * (res["simulated_time_s"] - res["lift_started_at_s"])
@@ -168,6 +169,7 @@ def test_run_ends_at_the_maximum_time_when_the_flow_goes_on(tmp_path):
     res = run_cli(tmp_path, "test.fill_settle_time_s=0.05", "test.lift_time_s=0.1",
                   "test.max_time_s=0.05", "output.frame_interval_s=0")
     assert res["ended_by"] == "max_time" and res["flow_ceased_at_s"] is None
+    assert res["flow_ceased_by"] is None
     # the lift starts once the brim-full fill is at rest (at least fill_settle_time_s), and
     # the run ends lift_time_s + max_time_s later
     assert res["lift_started_at_s"] >= 0.05
