@@ -14,9 +14,9 @@ resumes before then starts the watch afresh.
 Once the cone is gone the watch also follows the deposit's shape (``deposit``: its front
 diameter, its height at the axis and its spread D, ``measure.DepositRestMonitor``): the
 flow has ceased too when over the hold the front's radius, the height and D/2 have each
-moved slower than the same speed — the mean speed cannot
-tell flow from elements vibrating in place, which kept the 3D slumps "flowing" for 4 s after
-their front had stopped. ``ceased_by`` says which of the two saw it first.
+moved slower than the same speed — the mean speed cannot tell flow from elements vibrating
+in place, which kept the 3D slumps "flowing" for 4 s after their front had stopped.
+``ceased_by`` says which of the two saw it first.
 """
 from __future__ import annotations
 
@@ -107,7 +107,7 @@ class FlowCeased(Operation):
 
     @property
     def ceased_by(self) -> str | None:
-        """"mean_speed" or "deposit_at_rest" (the deposit's front and height), whichever
+        """"mean_speed" or "deposit_at_rest" (the deposit's front, height and D), whichever
         ceased first; None while flowing."""
         t = self.ceased_at
         if t is None:
