@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from ...case import Case
+from ...contact.bingham import paste_area
 from ...engine import Simulation
 from ...results import base_results
 from ..common import element_count, make_simulation, out_of_plane_thickness, sample_elements
@@ -38,7 +39,7 @@ from ..recording import Recorder
 from .geometry import ShearBox
 from .protocol import CONSOLIDATED, CONSOLIDATED_HOLD_S, ShearProtocol, consolidate, \
     new_consolidation
-from .schedule import PistonServo
+from .schedule import PistonServo, wall_rows
 
 KIND = "rheometer"
 SERVO_EVERY_STEPS = 20
@@ -260,9 +261,7 @@ def paste_stiffness(sim: Simulation) -> float | None:
     p, st = sim.params, sim.state
     r_star = float(np.mean(st.radius))
     h = float(np.mean(st.layer))
-    area = math.pi * r_star ** 2
-    if p.thickness_2d > 0.0:          # contact.bingham.paste_area of a wall contact
-        area *= p.thickness_2d / (2.0 * r_star)
+    area = paste_area(p, r_star, 2.0 * r_star)      # as the kernel's wall contact
     k = (p.alpha0 + p.alpha1) * p.cs * area / h if h > 0 else 0.0
     return k if k > 0 else None
 
@@ -288,15 +287,12 @@ def _piston_height(sim: Simulation, box: ShearBox) -> float:
 
 
 def _piston_onto_sample(sim: Simulation, box: ShearBox) -> None:
-    """Lower the piston onto the settled sample's highest element top. The servo's approach
-    speed (v_max, set by the lowest stress) is a few mm/s at the deposit's 30 Pa: the fill
-    settles more than that below the piston in the settling, and the consolidation's second
-    ran out before the piston touched (the sample then "consolidated at 0 Pa", and the
-    flow curve's first stage met it at full speed)."""
+    """Lower the piston onto the settled sample's highest element top, so the servo starts
+    in contact instead of spending its consolidation closing the gap at v_max (a few mm/s
+    at the deposit's 30 Pa: 1.2 mm took ~0.2 s of the 1 s allowed)."""
     st = sim.state
     top = float(np.max(st.position[:, -1] + st.outer_radius))
-    rows = [k for k, nme in enumerate(sim.walls.names) if nme == "piston"]
-    sim.walls.offset[rows, 2] = min(0.0, top - box.top)
+    sim.walls.offset[wall_rows(sim.walls, ("piston",)), 2] = min(0.0, top - box.top)
     sim.walls.version += 1
 
 
@@ -317,8 +313,7 @@ def _split(case, position, velocity, box: ShearBox, piston_z: float, elements, s
                           box.shear_walls(0.5 * piston_z, box.top,
                                           gap=RING_GAP * float(elements.outer_radius.min())),
                           sample_height=stiff_height)
-    sim.walls.offset[[k for k, nme in enumerate(sim.walls.names) if nme == "piston"]] = \
-        (0.0, 0.0, piston_z - box.top)
+    sim.walls.offset[wall_rows(sim.walls, ("piston",))] = (0.0, 0.0, piston_z - box.top)
     sim.walls.version += 1
     sim.state.velocity[:] = velocity
     _no_gravity(sim, budget)
