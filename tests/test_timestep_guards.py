@@ -49,30 +49,67 @@ def test_hooke_step_is_safety_times_the_damped_limit(restitution):
         assert ts.critical < 2.0 / math.sqrt(1500.0 / lightest_pair_mass(mass))
 
 
-def test_two_phase_step_takes_the_stiffer_of_zones_a_and_b():
-    """k_max = max(k_A, k_B), k_B = (α0 + α1)·Cs·πR*²/h for the largest R* (R_max/2) and the
-    thinnest layer sum; ζ the larger of the zone-A and paste damping ratios."""
-    radius = np.array([1e-3, 0.8e-3, 1.2e-3])
-    layer = np.array([1e-4, 0.8e-4, 1.1e-4])
-    mass = np.array([1e-5, 0.7e-5, 1.5e-5])
-    m_eff = lightest_pair_mass(mass)
+def _every_contacts_limit(p, radius, layer, mass):
+    """The damped limit of every contact these elements can form, by brute force: zone A for
+    every pair (k_A, the restitution's dashpot), zone B for every pair (R* = R_iR_j/(R_i+R_j),
+    h = δ_i + δ_j, m* = m_im_j/(m_i+m_j)) and every element against a wall (R* = R_i,
+    h = δ_i, m* = m_i), the dashpot the film's squeeze 6πηR*²/h or the restitution's."""
+    limits = []
+    n = len(radius)
+    contacts = [(radius[i] * radius[j] / (radius[i] + radius[j]), layer[i] + layer[j],
+                 mass[i] * mass[j] / (mass[i] + mass[j])) for i in range(n) for j in range(i + 1, n)]
+    for r_star, h, m_star in contacts:
+        limits.append(crit_formula(p.k_a, m_star, p.beta_core))
+    contacts += [(radius[i], layer[i], mass[i]) for i in range(n)]
+    for r_star, h, m_star in contacts:
+        k_b = (p.alpha0 + p.alpha1) * p.cs * math.pi * r_star**2 / h
+        if p.viscosity > 0.0:
+            zeta = 6 * math.pi * p.viscosity * r_star**2 / h / (2 * math.sqrt(m_star * k_b))
+        else:
+            zeta = p.beta_paste
+        limits.append(crit_formula(k_b, m_star, zeta))
+    return min(limits)
+
+
+@pytest.mark.parametrize("viscosity", [0.0, 30.0])
+@pytest.mark.parametrize("spread", [1.2, 3.0])
+def test_two_phase_step_is_the_limit_of_the_worst_contact(viscosity, spread):
+    """dt_crit is the smallest damped limit over every contact the elements can form — zone A
+    pairs, zone B pairs and zone B against a wall — checked by brute force for a narrow and a
+    wide grading, a paste soft enough that zone A bounds the step and one so stiff or so
+    viscous that zone B does."""
+    rng = np.random.default_rng(7)
+    radius = 1e-3 * rng.uniform(1.0, spread, 12)
+    layer = 1e-4 * rng.uniform(0.8, 1.2, 12)
+    mass = 2500.0 * 4 / 3 * math.pi * radius**3
+    for cs in (20.0, 5e4):
+        p = two_phase_params(500.0, cs, alpha0=1.2, alpha1=0.9, restitution=0.4,
+                             viscosity=viscosity)
+        ts = choose_time_step(LAW_TWO_PHASE, p, radius, layer, mass)
+        assert ts.critical == pytest.approx(_every_contacts_limit(p, radius, layer, mass),
+                                            rel=1e-12)
     soft = two_phase_params(500.0, 20.0, restitution=0.4)
     ts = choose_time_step(LAW_TWO_PHASE, soft, radius, layer, mass)
-    assert ts.stiffness == 500.0
-    assert ts.critical == pytest.approx(crit_formula(500.0, m_eff, damping_ratio(0.4)), rel=1e-12)
-    # a paste so strong that zone B is the stiffest: the pair limit bounds the step (the wall
-    # contact may lower it further, see test_step_respects_the_stiffer_wall_contact)
-    cs, a0, a1 = 5e4, 1.2, 0.9
-    stiff = two_phase_params(500.0, cs, alpha0=a0, alpha1=a1, restitution=0.4)
-    k_b = (a0 + a1) * cs * math.pi * (1.2e-3 / 2) ** 2 / (2 * 0.8e-4)
-    k_b_wall = (a0 + a1) * cs * math.pi * 1.2e-3**2 / 0.8e-4
-    assert k_b > 500.0
-    pair_limit = crit_formula(k_b, m_eff, damping_ratio(0.4))
-    wall_limit = crit_formula(k_b_wall, mass.min(), damping_ratio(0.4))
-    ts = choose_time_step(LAW_TWO_PHASE, stiff, radius, layer, mass)
-    assert ts.critical <= pair_limit * (1 + 1e-12)
-    assert ts.critical >= min(pair_limit, wall_limit) * (1 - 1e-12)
-    assert ts.stiffness >= k_b * (1 - 1e-12)
+    assert ts.stiffness == 500.0            # zone A bounds it: k_A, the lightest pair
+    assert ts.critical == pytest.approx(
+        crit_formula(500.0, lightest_pair_mass(mass), damping_ratio(0.4)), rel=1e-12)
+
+
+def test_viscous_step_is_not_bounded_by_the_largest_radius_with_the_smallest_mass():
+    """The film's squeeze dashpot per unit mass, c/m* ∝ R*²/(h·m*), is largest for the
+    smallest elements, not for the largest radius paired with the smallest mass: for mix A's
+    grading (1.4–1.7 mm) that mixed bound was 1.47× too small a step."""
+    radius = np.array([0.70e-3, 0.85e-3, 0.78e-3])
+    layer = np.full(3, 1.088e-4)
+    mass = 4696.0 * 4 / 3 * math.pi * radius**3
+    p = two_phase_params(2.2e4, 37.0, alpha0=1000.0, alpha1=50.0, viscosity=50.0)
+    ts = choose_time_step(LAW_TWO_PHASE, p, radius, layer, mass)
+    assert ts.critical == pytest.approx(_every_contacts_limit(p, radius, layer, mass), rel=1e-12)
+    r_max, m_min = radius.max(), mass.min()
+    k_mixed = (1000.0 + 50.0) * 37.0 * math.pi * r_max**2 / layer[0]
+    c_mixed = 6 * math.pi * 50.0 * r_max**2 / layer[0]
+    mixed = crit_formula(k_mixed, m_min, c_mixed / (2 * math.sqrt(m_min * k_mixed)))
+    assert ts.critical > 1.4 * mixed
 
 
 def test_requested_step_above_the_limit_is_refused_unless_forced():
