@@ -228,3 +228,35 @@ def test_a_slipping_wall_keeps_the_films_drag_and_sheds_the_dashpot():
     assert c_t(none, 0.5 * h, False) == full       # between grains: unchanged
     overlap = -1e-7                                # zone A: the cores touch, all stays
     assert c_t(none, overlap, True) == c_t(base, overlap, True)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_wetter_slip_layer_lets_the_grain_slide_faster_on_the_wall(dim):
+    """paste.wall_film_share s scales a wall contact's film drag: on a floor that lets the
+    paste slip (yield share 0, so the cap and the tangential dashpot are gone) a pulled grain
+    slides at the Navier slip speed v = T/(s·η·A/h), not T/(η·A/h)."""
+    eta, share = 0.4, 0.25
+    a = wall_area(dim)
+    p = params(dim, f_b0=6 * M * G, f_y=0.3 * M * G, eta=eta)._replace(
+        wall_yield_share=0.0, wall_film_share=share)
+    c_t = share * eta * a / DELTA
+    theta = math.radians(10.0)
+    rows = grain_on_a_floor(dim, theta, G, p, t_end=12 * M / c_t)
+    assert rows[-1, 2] == pytest.approx(M * G * math.sin(theta) / c_t, rel=0.01)
+
+
+def test_the_wall_film_share_scales_only_a_wall_contacts_film_drag():
+    """c_t at a wall = s·η·A/h + the dashpot's share; between grains, and the normal force,
+    unchanged."""
+    base = params(3, f_b0=1e-3, f_y=3.0e-5, eta=0.05)._replace(tangential_damping=True)
+    p = base._replace(wall_film_share=0.3)
+    h = 2 * DELTA
+    a = wall_area(3)
+    film = 0.05 * a / h
+    for s_n in (0.5 * h, 1.2 * h):                   # zone B, zone C
+        full = bingham_interaction.py_func(base, s_n, h, R, a, M, 1e-3, 2, True)
+        wet = bingham_interaction.py_func(p, s_n, h, R, a, M, 1e-3, 2, True)
+        assert wet[3] == pytest.approx(full[3] - 0.7 * film, rel=1e-12)
+        assert wet[0] == full[0]                     # the normal force (squeeze film) stays
+        grains = bingham_interaction.py_func(p, s_n, h, R, a, M, 1e-3, 2, False)
+        assert grains == bingham_interaction.py_func(base, s_n, h, R, a, M, 1e-3, 2, False)

@@ -104,6 +104,11 @@ PASTE_KEYS: tuple[Key, ...] = (
         "law two_phase_bingham: the share of a bridge's pull a wall contact has (1 = as "
         "between grains, 0 = none)", FRACTION,
         default_text="0 in the V-funnel, 1 elsewhere"),
+    Key("paste", "wall_film_share", "float", None, "",
+        "law two_phase_bingham: the share of the film's viscous drag η·A/h a wall contact has: "
+        "the viscosity of the slip layer between the paste and the wall, as a share of the "
+        "paste's (1 = the paste's own; less for a wetter layer, as on the dampened funnel "
+        "of EN 12350-9)", FRACTION, default_text="1"),
     Key("paste", "bridge_contact_angle_deg", "float", 0.0, "deg",
         "contact angle θ in Lian's rupture distance S_rup = h + (1 + θ/2)·V_b^(1/3) "
         "(θ in rad there); 0 = fully wetting paste", ANGLE),

@@ -36,9 +36,10 @@ Against a wall, the paste's yield F_y — and, in zones B and C, the contact's t
 dashpot, which damps the spring capped at it — is scaled by ``wall_yield_share``, and the
 bridge's pull (the attractive part of the normal force) by ``wall_cohesion_share`` (1: a wall
 holds the paste as a grain does; 0, 0: the paste slips on a dampened wall, as EN 12350-9
-prepares the funnel). The film's drag η·A/h stays: the slipping paste slides over a viscous
-layer (a Navier slip law), where the cores touch (zone A) their friction μ_wall and the
-dashpot stay. Measured in the 2D V-funnel (docs/vfunnel.md): with the dashpot unshared a
+prepares the funnel). The film's drag η·A/h stays, scaled by ``wall_film_share`` (default 1):
+the slipping paste slides over a viscous layer (a Navier slip law) whose viscosity is that
+share of the paste's; where the cores touch (zone A) their friction μ_wall and the dashpot
+stay. Measured in the 2D V-funnel (docs/vfunnel.md): with the dashpot unshared a
 file of elements crept down the walls at 8–20 mm/s after the outlet had cleared; with the
 film's drag shared too the funnel drained in 2.5 s for both N1 and N4, the walls frictionless.
 
@@ -87,6 +88,10 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
             f *= p.wall_cohesion_share
     kt = p.kt_ratio * k
     film = p.viscosity * area / h if h > 0.0 else 0.0
+    if wall:
+        # the wall's slip layer has its own share of the film's viscosity
+        # (paste.wall_film_share: a dampened funnel's layer is wetter than the paste)
+        film *= p.wall_film_share
     dashpot = p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
     if wall and zone != ZONE_A:
         # off the cores the tangential spring is capped at the wall's share of F_y, and the

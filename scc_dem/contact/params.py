@@ -43,6 +43,7 @@ class ContactParams(NamedTuple):
     thickness_2d: float = 0.0    # m, disc thickness t in 2D (A scaled by t/(R_i+R_j)); 0 in 3D
     wall_yield_share: float = 1.0     # a wall contact's yield: this share of F_y (and the dashpot)
     wall_cohesion_share: float = 1.0  # a wall bridge's pull: this share of the bridge's
+    wall_film_share: float = 1.0      # a wall contact's film drag: this share of η·A/h
 
 
 def damping_ratio(restitution: float) -> float:
@@ -81,7 +82,8 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
                      mu_roll: float = 0.1, tangential_damping: bool = True,
                      alpha_yield: float = 0.0, thickness_2d: float = 0.0,
                      wall_yield_share: float = 1.0,
-                     wall_cohesion_share: float = 1.0) -> ContactParams:
+                     wall_cohesion_share: float = 1.0,
+                     wall_film_share: float = 1.0) -> ContactParams:
     """Parameters of the paper's two-phase law (PHYSICS §3–4) and of its Bingham variant
     (alpha_yield, thickness_2d and the wall shares; unused by the paper's law)."""
     beta = damping_ratio(restitution)
@@ -94,4 +96,5 @@ def two_phase_params(k_a: float, cs: float, alpha0: float = 1.0, alpha1: float =
         mu_core=mu_core, mu_paste=mu_paste, mu_wall=mu_paste if mu_wall is None else mu_wall,
         mu_roll=mu_roll, alpha_yield=alpha_yield, thickness_2d=thickness_2d,
         wall_yield_share=wall_yield_share, wall_cohesion_share=wall_cohesion_share,
+        wall_film_share=wall_film_share,
     )

@@ -75,6 +75,7 @@ class PasteCoefficients:
     pressure_share: float
     wall_yield_share: float = 1.0
     wall_cohesion_share: float = 1.0
+    wall_film_share: float = 1.0
 
     def to_dict(self) -> dict:
         return {"bond_alpha_0": self.alpha0, "bond_alpha_1": self.alpha1,
@@ -83,7 +84,8 @@ class PasteCoefficients:
                 "plastic_viscosity_pa_s": self.viscosity_pa_s or None,
                 "pressure_share": self.pressure_share,
                 "wall_yield_share": self.wall_yield_share,
-                "wall_cohesion_share": self.wall_cohesion_share}
+                "wall_cohesion_share": self.wall_cohesion_share,
+                "wall_film_share": self.wall_film_share}
 
 
 def resolve_paste_coefficients(case) -> PasteCoefficients:
@@ -113,7 +115,8 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         viscosity_pa_s=given(p.plastic_viscosity_pa_s, d.viscosity_pa_s),
         pressure_share=float(share),
         wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
-        wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0)
+        wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0,
+        wall_film_share=given(p.wall_film_share, 1.0) if bingham else 1.0)
 
 
 __all__ = ["LAW_DEFAULTS", "LawDefaults", "PasteCoefficients", "PLASTIC_VISCOSITY_PA_S",

@@ -109,7 +109,8 @@ def contact_parameters(case: Case, elements: Elements, sample_height: float,
         kt_ratio=sim.tangential_stiffness_ratio, mu_core=sim.friction_core,
         mu_paste=sim.friction_paste, mu_wall=sim.friction_wall, mu_roll=sim.rolling_friction,
         alpha_yield=co.yield_alpha, thickness_2d=thickness,
-        wall_yield_share=co.wall_yield_share, wall_cohesion_share=co.wall_cohesion_share)
+        wall_yield_share=co.wall_yield_share, wall_cohesion_share=co.wall_cohesion_share,
+        wall_film_share=co.wall_film_share)
 
 
 def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls: WallSet,
