@@ -44,8 +44,10 @@ class TimeStep:
 
 
 #: how many of the elements with the largest R_i²/(δ_i·m_i) are paired with every element in
-#: the search for the worst paste contact: the worst pair holds one of them (the smallest
-#: elements; for a narrow grading both are, for a wide one the partner is the largest element)
+#: the search for the worst paste contact. For elements of one density and layer that ratio
+#: falls with the size, and the worst pair is a smallest element with another smallest one
+#: (narrow grading) or with the largest (R_max/R_min > 2): it holds one of them. (A pair's
+#: R*²/(h·m*) is a²Q_i + b²Q_j with a + b = 1, Q = R²/(2δ·m): never above its members' Q.)
 _CANDIDATES = 16
 
 
