@@ -21,38 +21,35 @@ rerunning it (docs/validation.md §2e used it on the t500 probes).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from scc_dem.measure.history import DepositRestMonitor  # noqa: E402
+from scc_dem.output.reader import read_run  # noqa: E402
 
 
-def read_run(path: Path) -> dict:
-    with h5py.File(path, "r") as f:
-        o = f["observables"]
-        out = {name: (o[f"{name}/time"][()], o[f"{name}/value"][()])
-               for name in ("spread_diameter", "front_diameter", "deposit_height")}
-        case = json.loads(f["parameters/case_resolved"].attrs["json"])
-        res = f["results"].attrs if "results" in f else {}
-        out["lift_started_at_s"] = float(res["lift_started_at_s"]) if "lift_started_at_s" in res else None
-        out["ended_by"] = str(res["ended_by"]) if "ended_by" in res else "(incomplete run)"
-    out["test"] = case["test"]
-    return out
+def deposit_series(path: Path):
+    """(time, front diameter, height, spread D) arrays, m, the lift's start and end (s, None
+    without a recorded lift), why the run ended and its [test] section, from a run file
+    (``output.reader.read_run``: complete, interrupted or still being written)."""
+    run = read_run(path)
+    obs, res, test = run["observables"], run["results"], run["case_resolved"]["test"]
+    t = obs["front_diameter"]["time"]
+    series = (t, obs["front_diameter"]["value"], obs["deposit_height"]["value"],
+              obs["spread_diameter"]["value"])
+    start = res.get("lift_started_at_s")
+    end = None if start is None else float(start) + test["lift_time_s"]
+    return series, end, res.get("ended_by", "(incomplete run)"), test
 
 
-def replay(run: dict, speed_mm_s: float, hold_s: float):
+def replay(series, lift_end: float, speed_mm_s: float, hold_s: float):
     """(ceased_at, index of the sample that fired) or None."""
-    t, front = run["front_diameter"]
-    _, height = run["deposit_height"]
-    _, spread = run["spread_diameter"]
-    lift_end = run["lift_started_at_s"] + run["test"]["lift_time_s"]
+    t, front, height, spread = series
     watch = DepositRestMonitor(speed_mm_s * 1e-3, hold_s, after=lift_end)
     for k in range(len(t)):
         if watch.update(t[k], front[k], height[k], spread[k]):
@@ -68,21 +65,18 @@ def main(argv=None) -> int:
     ap.add_argument("--tail", type=float, default=3.0, help="seconds of the run's end to tabulate")
     a = ap.parse_args(argv)
     for path in a.runs:
-        run = read_run(path)
-        if run["lift_started_at_s"] is None:
+        series, lift_end, ended_by, test = deposit_series(path)
+        if lift_end is None:
             print(f"{path}: no lift recorded (an incomplete run?)")
             continue
-        t, spread = run["spread_diameter"]
-        _, front = run["front_diameter"]
-        _, height = run["deposit_height"]
-        lift_end = run["lift_started_at_s"] + run["test"]["lift_time_s"]
-        print(f"{path.name}: ended_by {run['ended_by']} at t = {t[-1]:.2f} s "
+        t, front, height, spread = series
+        print(f"{path.name}: ended_by {ended_by} at t = {t[-1]:.2f} s "
               f"({t[-1] - lift_end:.2f} s after the cone's removal); D {spread[-1] * 1e3:.0f} mm, "
               f"front {front[-1] * 1e3:.0f} mm, height {height[-1] * 1e3:.1f} mm")
         watches = [tuple(float(x) for x in w.split(",")) for w in a.watch] or [
-            (run["test"]["flow_ceased_speed_mm_s"], run["test"]["flow_ceased_hold_s"])]
+            (test["flow_ceased_speed_mm_s"], test["flow_ceased_hold_s"])]
         for speed, hold in watches:
-            hit = replay(run, speed, hold)
+            hit = replay(series, lift_end, speed, hold)
             if hit is None:
                 print(f"  watch {speed:g} mm/s over {hold:g} s: not at rest by the run's end")
             else:
