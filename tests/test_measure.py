@@ -370,6 +370,27 @@ def test_discharge_monitor_slow_but_moving_is_not_blocked():
     assert set(verdicts) == {None}
 
 
+def test_discharge_monitor_a_draining_remainder_is_not_blocked():
+    """No mass leaves for 3 s, but the caller says what is left still moves down (a wall
+    film sliding to the outlet): no verdict; once it says the remainder has stopped, the
+    stall clock runs from then and "blocked" comes stalled_after later."""
+    mon = M.DischargeMonitor(total_mass=10.0, empty_fraction=0.01, stalled_after=1.0)
+    mon.update(0.0, 10.0)
+    mon.update(0.5, 3.0)
+    for i in range(30):                        # 0.6 … 3.5 s: 3 kg left, descending
+        assert mon.update(0.6 + 0.1 * i, 3.0, draining=True) is None
+    verdicts = [mon.update(3.6 + 0.1 * i, 3.0) for i in range(12)]   # at rest from 3.6 s
+    assert verdicts[:9] == [None] * 9 and mon.verdict == "blocked"
+    assert mon.verdict_time == pytest.approx(3.5 + 1.0, abs=0.11)
+    # without the draining flag the same history is blocked 1 s after the mass stopped
+    plain = M.DischargeMonitor(total_mass=10.0, empty_fraction=0.01, stalled_after=1.0)
+    plain.update(0.0, 10.0)
+    plain.update(0.5, 3.0)
+    for i in range(30):
+        plain.update(0.6 + 0.1 * i, 3.0)
+    assert plain.verdict == "blocked" and plain.verdict_time == pytest.approx(1.5, abs=0.11)
+
+
 # ------------------------------------------------------------ analytical references
 ABRAMS = 5.50e-3
 RHO = 2344.0

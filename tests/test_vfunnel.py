@@ -280,6 +280,41 @@ def test_flow_time_is_when_light_is_first_seen_through_the_outlet(tmp_path, move
         assert sim.stopped == ("empty", pytest.approx(1.5)) and mon.light_at is None
 
 
+@pytest.mark.parametrize("descent_mm_s,blocked_at", [(10.0, 3.0), (0.5, 1.0)])
+def test_a_remainder_sliding_down_the_walls_is_draining_not_blocked(tmp_path, descent_mm_s,
+                                                                    blocked_at):
+    """20 % of the mass sits above the gate and none leaves from t = 0: a remainder that
+    descends at 10 mm/s (a wall film on its way out, above draining_speed = 2 mm/s) holds
+    the stall clock until it stops at t = 2 s, so "blocked" comes blocked_after (1 s) later;
+    one that creeps at 0.5 mm/s is judged by its mass alone: blocked at 1 s."""
+    from types import SimpleNamespace
+
+    from scc_dem.scenes.vfunnel.schedule import DischargeMonitor
+    geom = vfunnel_geometry.FunnelGeometry(small_case(tmp_path))
+    w = geom.outlet_width
+    pos = np.zeros((100, geom.dimension))
+    pos[:, -1] = -0.05
+    pos[:20, -1] = 0.2                                   # 20 % left, high on the wall
+    pos[:20, 0] = 2 * w
+    mass = np.full(100, 0.01)
+    sim = _FakeSim(pos, mass)
+    mon = DischargeMonitor(geom, 1.0, 0.01, blocked_after=1.0, every_s=0.01,
+                           remove=lambda s, keep: 0, draining_speed=2e-3)
+    mon.attach(sim)
+    mon.start(sim)
+    for k in range(1, 41):
+        t = 0.1 * k
+        vel = np.zeros_like(pos)
+        if t <= 2.0:
+            vel[:20, -1] = -1e-3 * descent_mm_s
+        sim.time = t
+        sim.watch(SimpleNamespace(time=t, position=pos, mass=mass, velocity=vel,
+                                  outer_radius=np.full(len(pos), 0.1 * w)))
+        if sim.stopped:
+            break
+    assert sim.stopped == ("blocked", pytest.approx(blocked_at))
+
+
 def test_verdict_without_a_view_through_the_outlet():
     text = vfunnel_measurements.verdict("empty", None, None, 0.001, 1.0, False, 4.2)
     assert "empty by mass after 4.20 s" in text and "no t_v" in text

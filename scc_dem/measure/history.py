@@ -174,7 +174,9 @@ class DischargeMonitor:
     ``update(time, mass_left)`` (from the gate opening on, in time order) returns
     "empty" once the mass left is at most ``empty_fraction`` · ``total_mass``,
     "blocked" once it has not fallen by ``min_progress`` kg (default 0.1 % of the total)
-    for ``stalled_after`` s while above that, and None meanwhile. The verdict latches;
+    for ``stalled_after`` s while above that, and None meanwhile. ``draining=True`` (what is
+    left is still moving down: the caller's judgement) restarts that clock — material on
+    its way to the outlet has not stopped, however slowly it leaves. The verdict latches;
     ``verdict``, ``verdict_time`` and ``flow_time`` (s from the first update,
     interpolated as :func:`flow_time`; None unless empty) keep it.
     """
@@ -193,7 +195,7 @@ class DischargeMonitor:
         self._start = self._last = None
         self._ref_mass = self._ref_time = None
 
-    def update(self, time: float, mass_left: float) -> str | None:
+    def update(self, time: float, mass_left: float, draining: bool = False) -> str | None:
         if self.verdict is not None:
             return self.verdict
         time, mass_left = float(time), float(mass_left)
@@ -207,7 +209,7 @@ class DischargeMonitor:
                 t0, m0 = self._last
                 t_cross = t0 + (self.empty_mass - m0) / (mass_left - m0) * (time - t0)
             self.flow_time = t_cross - self._start
-        elif mass_left < self._ref_mass - self.min_progress:
+        elif mass_left < self._ref_mass - self.min_progress or draining:
             self._ref_mass, self._ref_time = mass_left, time
         elif time - self._ref_time >= self.stalled_after:
             self.verdict, self.verdict_time = "blocked", time

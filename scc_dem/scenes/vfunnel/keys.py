@@ -37,8 +37,13 @@ KEYS = kind_keys(
         "the gate (a few stray elements on the walls do not hold up the flow time)",
         OPEN_FRACTION),
     Key("test", "blocked_after_s", "float", 1.0, "s",
-        "the discharge counts as stopped (blocked) when no mass leaves for this long",
-        POSITIVE),
+        "the discharge counts as stopped (blocked) when no mass leaves for this long while "
+        "what is left has stopped (test.draining_speed_mm_s)", POSITIVE),
+    Key("test", "draining_speed_mm_s", "float", 2.0, "mm/s",
+        "what is left above the gate is still draining, not blocked, while it descends at "
+        "least this fast (mass-weighted mean): a film of elements sliding down the walls "
+        "leaves slowly but has not stopped (docs/vfunnel.md); 0 = judge by the mass alone",
+        NON_NEGATIVE),
     Key("test", "max_time_s", "float", 30.0, "s",
         "stop the V-funnel run here; VF2 ends at 25 s, so 30 s still classifies", POSITIVE),
 )

@@ -93,7 +93,8 @@ def run(case: Case, log=None, progress=None) -> dict:
         recorder.prelude = struck.outcome()     # the run's checkpoints hold the sample
     discharge = DischargeMonitor(geom, total_mass, test.empty_mass_fraction,
                                  test.blocked_after_s, case.output.observable_interval_s,
-                                 remove=recorder.remove, gate_level=gate_level)
+                                 remove=recorder.remove, gate_level=gate_level,
+                                 draining_speed=1e-3 * test.draining_speed_mm_s)
     gate = GateOpening(gate_at, discharge, total_mass, thickness, log=log)
     if test.gate_opens:
         gate.attach(sim)

@@ -6,7 +6,9 @@ At t = ``rest_time_s`` the gate is removed (unless ``gate_opens`` is false: a co
 that ends at rest_time_s + blocked_after_s). From then on the mass left above the gate
 level (``measure.mass_above``) goes to a ``measure.DischargeMonitor`` (the detector): it
 says "empty" when the mass has fallen to ``empty_mass_fraction`` of the total, "blocked" when
-no mass has left (less than 0.1 % of the total) for ``blocked_after_s``. The run stops
+no mass has left (less than 0.1 % of the total) for ``blocked_after_s`` while what is left
+has stopped: it descends, mass-weighted, slower than ``draining_speed_mm_s`` (a film of
+elements still sliding down the walls to the outlet is draining, not blocked). The run stops
 "blocked" at once; "empty" once one also sees down through the outlet (``light_at``: t_v
 as EN 12350-9 stops its clock), or ``blocked_after_s`` after the mass said empty if the view
 stays covered (then there is no t_v); else "max_time" at ``max_time_s``. Elements that have fallen ``REMOVE_BELOW_OUTLET_WIDTHS`` outlet widths below
@@ -41,14 +43,19 @@ class DischargeMonitor(Operation):
     outlet (``light_at``), stop the run when the detector says "blocked", or "empty" and
     the light is seen (or ``blocked_after`` s have passed since "empty" without it), and
     take the elements fallen below ``remove_level`` out (``remove(sim, keep) -> count``,
-    the recorder's). Counts the particle-steps done (the element count changes)."""
+    the recorder's). ``draining_speed`` (m/s; 0 = off): while the mass left above the gate
+    descends at least this fast on average, the detector's stall clock is held (the
+    remainder is on its way out). Counts the particle-steps done (the element count
+    changes)."""
 
     name = "discharge"
     STATE = ("detector", "opened_at", "light_at", "removed", "particle_steps", "counted_to")
 
     def __init__(self, geom: FunnelGeometry, total_mass: float, empty_fraction: float,
-                 blocked_after: float, every_s: float, remove, gate_level: float = 0.0):
+                 blocked_after: float, every_s: float, remove, gate_level: float = 0.0,
+                 draining_speed: float = 0.0):
         self.geom, self.total_mass, self.every_s = geom, float(total_mass), every_s
+        self.draining_speed = float(draining_speed)
         self.gate_level = gate_level
         self.remove_level = removal_level(geom, gate_level)
         self.detector = measure.DischargeMonitor(total_mass, empty_fraction, blocked_after)
@@ -66,6 +73,18 @@ class DischargeMonitor(Operation):
 
     def mass_left(self, position, mass) -> float:
         return measure.mass_above(position, mass, self.gate_level)
+
+    def draining(self, snap) -> bool:
+        """Whether the mass left above the gate still moves down at draining_speed or faster
+        (mass-weighted mean of the vertical velocity)."""
+        if self.draining_speed <= 0.0:
+            return False
+        above = snap.position[:, -1] > self.gate_level
+        if not above.any():
+            return False
+        m = np.broadcast_to(snap.mass, above.shape)[above]
+        descent = -float(np.dot(m, snap.velocity[above, -1])) / float(m.sum())
+        return descent >= self.draining_speed
 
     def start(self, sim) -> None:
         """The gate has opened now: the discharge starts."""
@@ -85,7 +104,7 @@ class DischargeMonitor(Operation):
         if self.light_at is None and left <= LIGHT_CHECK_BELOW * self.total_mass \
                 and outlet_clear(snap.position, snap.outer_radius, self.geom, self.gate_level):
             self.light_at = snap.time
-        verdict = self.detector.update(snap.time, left)
+        verdict = self.detector.update(snap.time, left, self.draining(snap))
         if verdict == "blocked" or (verdict == "empty" and (
                 self.light_at is not None
                 or snap.time - self.detector.verdict_time >= self.light_wait)):
