@@ -90,20 +90,25 @@ def test_the_paste_slips_on_the_funnel_not_on_the_plate():
     assert (params.wall_yield_share, params.wall_cohesion_share) == (1.0, 1.0)
 
 
-def test_the_wall_film_share_is_one_unless_the_case_gives_it():
-    """paste.wall_film_share (the slip layer's share of the film viscosity) defaults to 1 in
-    every test, reaches the contact law when given, and the paper's law reports 1."""
+def test_the_wall_film_share_defaults_to_the_funnels_slip_layer():
+    """paste.wall_film_share (the slip layer's share of the film viscosity) defaults to
+    WALL_FILM_SHARE where the paste slips on the walls (the V-funnel) and to 1 elsewhere,
+    the case's value wins, it reaches the contact law, and the paper's law reports 1."""
+    from scc_dem.paste.coefficients import WALL_FILM_SHARE
     from scc_dem.scenes.common import contact_parameters
 
-    assert resolve_paste_coefficients(load_case(VFUNNEL)).wall_film_share == 1.0
+    assert 0.0 < WALL_FILM_SHARE < 1.0
+    assert resolve_paste_coefficients(load_case(VFUNNEL)).wall_film_share == WALL_FILM_SHARE
     assert resolve_paste_coefficients(load_case(SMALL)).wall_film_share == 1.0
-    given = load_case(VFUNNEL, ["paste.wall_film_share=0.2"])
-    assert resolve_paste_coefficients(given).wall_film_share == 0.2
     assert resolve_paste_coefficients(load_case(
-        VFUNNEL, ["paste.wall_film_share=0.2", "simulation.contact_law=two_phase"])).wall_film_share == 1.0
+        VFUNNEL, ["paste.wall_film_share=1"])).wall_film_share == 1.0
+    given = load_case(VFUNNEL, ["paste.wall_film_share=0.35"])
+    assert resolve_paste_coefficients(given).wall_film_share == 0.35
+    assert resolve_paste_coefficients(load_case(
+        VFUNNEL, ["paste.wall_film_share=0.35", "simulation.contact_law=two_phase"])).wall_film_share == 1.0
 
     class _Elements:
         radius = np.full(3, 1e-3)
         outer_radius = np.full(3, 1.2e-3)
     _, params = contact_parameters(given, _Elements(), 0.5)
-    assert params.wall_film_share == 0.2
+    assert params.wall_film_share == 0.35

@@ -298,12 +298,15 @@ def test_a_checkpoint_without_the_struck_off_sample_settles_again(tmp_path, whol
 # ----------------------------------------------------------------------------- the rheometer
 
 RHEOMETER = "cases/rheometer_N3.toml"
-#: a tiny shear box (66 elements in 2D): two stresses × two rates, 0.70 s after the prelude
+#: a tiny shear box (66 elements in 2D): two stresses × two rates, 0.70 s after the prelude;
+#: its coefficients pinned (not the calibrated defaults), so the stage timings the cases
+#: below stop in stay where they are when the calibration moves
 RHEO_SETS = [a for kv in ("test.box_width_diameters=10", "test.sample_height_diameters=8",
                           "test.normal_stresses_pa=[250.0,500.0]",
                           "test.shear_rates_per_s=[2.0,4.0]", "test.shear_travel_diameters=1",
                           "test.consolidation_time_s=0.4", "paste.bond_alpha_0=1000",
-                          "paste.bond_alpha_1=10", "output.frame_interval_s=0.02",
+                          "paste.bond_alpha_1=10", "paste.yield_alpha=50",
+                          "paste.plastic_viscosity_pa_s=5", "output.frame_interval_s=0.02",
                           "output.checkpoint_interval_s=0.03")
              for a in ("--set", kv)]
 

@@ -100,7 +100,10 @@ def test_hopper_only_when_the_cone_cannot_hold_the_lattice():
 
 def test_end_time_is_fill_plus_lift_plus_max_time():
     c = case_with()
-    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 4.0)
+    t = c.test
+    assert (t.fill_settle_time_s, t.lift_time_s, t.max_time_s) == (0.3, 0.5, 10.0)   # the file's
+    assert slump.end_time(c) == pytest.approx(0.3 + 0.5 + 10.0)
+    assert slump.end_time(case_with("test.max_time_s=2")) == pytest.approx(0.3 + 0.5 + 2.0)
 
 
 # ----------------------------------------------------------------------------- the small case
@@ -123,7 +126,7 @@ def test_result_object_has_the_documented_keys(small_runs):
 
 def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
     for res in small_runs.values():
-        # wider than the cone's base; N1 least (359 mm at seed 1): in the half-size cone its
+        # wider than the cone's base; N1 least (406 mm at seed 1): in the half-size cone its
         # yield stress stands against half the standard cone's head
         assert res["relative_spread"] > 1.5
         assert res["final_height_mm"] < res["filled_height_mm"]
@@ -160,8 +163,10 @@ def test_the_run_ends_when_the_flow_has_ceased(tmp_path):
 
 def test_lower_cs_spreads_further(small_runs):
     """N4 (Cs = 11 Pa) spreads further than N1 (37 Pa), and slumps more: with the calibrated
-    defaults 391 against 282 mm at seed 1 (ratio 1.39), so 1.2× leaves room for the seed."""
-    assert small_runs[11]["spread_diameter_mm"] > 1.2 * small_runs[37]["spread_diameter_mm"]
+    defaults (α = 30, η = 30 Pa·s) 496 against 406 mm at seed 1 (ratio 1.22; the film's
+    viscosity, the same for every paste, narrows it from α = 50, η = 5's 391 / 282), so
+    1.15× leaves a seed's scatter of room (ASTM C1611: 27 mm in ~450)."""
+    assert small_runs[11]["spread_diameter_mm"] > 1.15 * small_runs[37]["spread_diameter_mm"]
     assert small_runs[11]["relative_slump"] > small_runs[37]["relative_slump"]
 
 

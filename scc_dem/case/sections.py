@@ -83,11 +83,11 @@ PASTE_KEYS: tuple[Key, ...] = (
         NON_NEGATIVE, default_text="two_phase_bingham: 1000 (calibrated); two_phase: 1"),
     Key("paste", "bond_alpha_1", "float", None, "",
         "α_1 in F_B1 = α_1·Cs·A, the peak bridge cohesion", NON_NEGATIVE,
-        default_text="two_phase_bingham: 50 (calibrated); two_phase: 1"),
+        default_text="two_phase_bingham: 30 (calibrated); two_phase: 1"),
     Key("paste", "yield_alpha", "float", None, "",
         "α_y in F_y = α_y·Cs·A, the tangential force at which a paste contact yields whatever "
         "its normal load (law two_phase_bingham; A = πR*² in 3D, thickness-consistent in 2D, "
-        "docs/model.md)", NON_NEGATIVE, default_text="50 (calibrated)"),
+        "docs/model.md)", NON_NEGATIVE, default_text="30 (calibrated)"),
     Key("paste", "pressure_share", "float", None, "",
         "β, the share of the mixture's weight its paste carries as a pressure field instead "
         "of the grain contacts (Terzaghi's effective stress; docs/model.md §6b); 0 = off, "
@@ -108,7 +108,8 @@ PASTE_KEYS: tuple[Key, ...] = (
         "law two_phase_bingham: the share of the film's viscous drag η·A/h a wall contact has: "
         "the viscosity of the slip layer between the paste and the wall, as a share of the "
         "paste's (1 = the paste's own; less for a wetter layer, as on the dampened funnel "
-        "of EN 12350-9)", FRACTION, default_text="1"),
+        "of EN 12350-9)", FRACTION,
+        default_text="0.2 in the V-funnel, 1 elsewhere (scc_dem/paste/coefficients.py)"),
     Key("paste", "bridge_contact_angle_deg", "float", 0.0, "deg",
         "contact angle θ in Lian's rupture distance S_rup = h + (1 + θ/2)·V_b^(1/3) "
         "(θ in rad there); 0 = fully wetting paste", ANGLE),
@@ -116,7 +117,7 @@ PASTE_KEYS: tuple[Key, ...] = (
         "plastic viscosity η of the paste; when given, the zone B/C normal damping is the "
         "squeeze film 6πηR*²/h instead of from simulation.restitution; law two_phase_bingham "
         "also shears the film at η·A/h", POSITIVE,
-        default_text="two_phase_bingham: 5 Pa·s (calibrated); two_phase: — (damping "
+        default_text="two_phase_bingham: 30 Pa·s (calibrated); two_phase: — (damping "
                      "from restitution)"),
     Key("paste", "cohesion_ramp_fraction", "float", 0.0, "",
         "fraction of h over which the snap-in cohesion of newly touching layers ramps in; "

@@ -11,27 +11,36 @@ pastes N1–N4 (docs/validation.md has the runs):
   touch. With α0 = 1 it was ~1 % of the weight a bottom contact carries and every contact sat
   in zone A (a frictional pile of cores); at 1000 the layers carry the buoyant weight of the
   column (docs/validation.md §2).
-- α1 = α_y = 50: the bridge's cohesion and the paste contact's yield force, both per Cs·A.
+- α1 = α_y = 30: the bridge's cohesion and the paste contact's yield force, both per Cs·A.
   A contact's stress is not the paste's: Cs is a tensile test's characteristic stress, the
   contact area πR*² a fraction of the element's cross-section, and a network of contacts
   resists shear by far fewer of them than a continuum's area. At 150 the 3D N1 cone spread
-  466 mm (below SF1), at 75 546 mm, at 50 584 mm and N4 753 mm (seed 1, s = 6): a
+  466 mm (below SF1), at 75 546 mm, at 50 584 mm and N4 753 mm (seed 1, s = 6, η = 5): a
   yield-stress pancake's D ∝ τ0^(−1/5) within a few per cent; 3 (a first guess) let N4 pass
-  1.6 m.
-- η = PLASTIC_VISCOSITY_PA_S: the paste film's plastic viscosity, sheared at v_t/h and
-  squeezed (6πηR*²/h); 1 Pa·s let the N4 cone spread past 500 mm in 0.67 s (EN 206 asks
-  t500 ≥ 1 s of any SCC class, measured SCC 1–6 s).
+  1.6 m. 30 with η = 30 (below) is the pair that passes every slump criterion of N1 and N4
+  at seed 1 (docs/validation.md §2e–2f): the film's viscosity holds the early flow back, so
+  the yield coefficient can be lower for the same final spread.
+- η = PLASTIC_VISCOSITY_PA_S = 30 Pa·s: the paste film's plastic viscosity, sheared at v_t/h
+  and squeezed (6πηR*²/h). It sets t500: at η = 1 the N4 cone passed 500 mm in 0.67 s, at 5
+  in 0.68–0.99 s for all four pastes (EN 206 asks t500 ≥ 1 s of any SCC class, measured
+  SCC 1–6 s), at 30 N1 in 1.84 s and N4 in 1.05 s (seed 1). It costs time steps: the squeeze film's
+  dashpot bounds the step above η ≈ 10 Pa·s (docs/model.md §7).
 - β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
   the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
 - the walls' shares of the paste's yield and pull (``paste.wall_yield_share``,
   ``wall_cohesion_share``): 0 in the V-funnel, 1 elsewhere (WALL_SLIP_TESTS). In the funnel
   the paste slips along the dampened steel (EN 12350-9 moistens it) over a viscous layer
-  (the film's drag stays) and the mass descends as a plug: with the walls holding the paste
-  as a grain does, the 2D N1 funnel arched over its outlet with 26 % inside; with slip it
-  emptied (20.6 s at α = 150, docs/vfunnel.md; the runs at α = 50 in docs/validation.md).
+  and the mass descends as a plug: with the walls holding the paste as a grain does, the 2D
+  N1 funnel arched over its outlet with 26 % inside; with slip it emptied (20.6 s at
+  α = 150, docs/vfunnel.md; the runs at α = 50 in docs/validation.md).
   On the slump's plate the paste is sheared at its yield stress, as the Roussel–Coussot
   spread (PHYSICS §7) assumes — a plate that let it slip would spread the sample by sliding,
   not by yielding.
+- the slip layer's viscosity (``paste.wall_film_share``): WALL_FILM_SHARE of the paste's in
+  the V-funnel, the paste's own elsewhere. The dampened funnel's layer is water-rich (wetter
+  than the paste). With the paste's own η = 30 Pa·s on the slipping walls the 2D N1 funnel
+  kept 3.8 % of its mass on them (blocked, at η = 25); at 0.2 it emptied in 11.95 s
+  (docs/validation.md §2e–2f).
 
 two_phase (the paper's law, Coulomb on every contact) keeps the paper's uncalibrated α = 1,
 no paste pressure and the restitution damping: it is there to reproduce the paper, whose
@@ -42,7 +51,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 #: η of the paste film for two_phase_bingham when the case gives none, Pa·s
-PLASTIC_VISCOSITY_PA_S = 5.0
+PLASTIC_VISCOSITY_PA_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -55,7 +64,7 @@ class LawDefaults:
 
 
 LAW_DEFAULTS = {
-    "two_phase_bingham": LawDefaults(1000.0, 50.0, 50.0, PLASTIC_VISCOSITY_PA_S, True),
+    "two_phase_bingham": LawDefaults(1000.0, 30.0, 30.0, PLASTIC_VISCOSITY_PA_S, True),
     "two_phase": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
     "hooke": LawDefaults(1.0, 1.0, 0.0, 0.0, False),
 }
@@ -63,6 +72,9 @@ LAW_DEFAULTS = {
 
 #: the tests whose walls let the paste slip by default (two_phase_bingham; reason above)
 WALL_SLIP_TESTS = frozenset({"vfunnel"})
+
+#: the slip layer's viscosity there, as a share of the paste's (paste.wall_film_share)
+WALL_FILM_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -116,8 +128,9 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         pressure_share=float(share),
         wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
         wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0,
-        wall_film_share=given(p.wall_film_share, 1.0) if bingham else 1.0)
+        wall_film_share=given(p.wall_film_share, WALL_FILM_SHARE if wall_default == 0.0
+                              else 1.0) if bingham else 1.0)
 
 
 __all__ = ["LAW_DEFAULTS", "LawDefaults", "PasteCoefficients", "PLASTIC_VISCOSITY_PA_S",
-           "resolve_paste_coefficients", "WALL_SLIP_TESTS"]
+           "resolve_paste_coefficients", "WALL_FILM_SHARE", "WALL_SLIP_TESTS"]
