@@ -9,7 +9,7 @@ runner = CliRunner(env={"COLUMNS": "200"})
 
 @pytest.mark.parametrize("case,sets,key,words", [
     ("slump_small", ["output.frame_interval_s=100"], "output.frame_interval_s",
-     "longer than the run (4.8 s)"),
+     "longer than the run (10.8 s)"),
     ("vfunnel_small", ["output.frame_interval_s=1000"], "output.frame_interval_s",
      "longer than the run"),
     ("vfunnel_small", ["test.outlet_width_mm=1.5"], "test.outlet_width_mm",
