@@ -242,7 +242,11 @@ def test_a_row_keeps_its_own_seed(monkeypatch):
 
 # ----------------------------------------------------------------------------- end to end
 
+#: short runs, with the paste's coefficients pinned to the earlier defaults (α 50, η 5 Pa·s):
+#: the calibration's machinery is under test, not the calibrated values, and η = 30 would
+#: halve the step of every run the search makes
 FAST = ["test.fill_settle_time_s=0.2", "test.lift_time_s=0.3", "test.max_time_s=0.4",
+        "paste.bond_alpha_1=50", "paste.yield_alpha=50", "paste.plastic_viscosity_pa_s=5",
         "output.frame_interval_s=0"]
 
 

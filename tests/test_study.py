@@ -17,7 +17,10 @@ from scc_dem.errors import CaseError
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "cases" / "slump_small.toml"
+#: short runs, the paste's coefficients pinned (α 50, η 5 Pa·s: the study's machinery is under
+#: test, and η = 30 would halve every run's step)
 SHORT = ["test.fill_settle_time_s=0.05", "test.lift_time_s=0.1", "test.max_time_s=0.05",
+         "paste.bond_alpha_1=50", "paste.yield_alpha=50", "paste.plastic_viscosity_pa_s=5",
          "output.frame_interval_s=0"]
 runner = CliRunner(env={"COLUMNS": "200"})
 
