@@ -23,7 +23,7 @@ pastes N1–N4 (docs/validation.md has the runs):
 - η = PLASTIC_VISCOSITY_PA_S = 30 Pa·s: the paste film's plastic viscosity, sheared at v_t/h
   and squeezed (6πηR*²/h). It sets t500: at η = 1 the N4 cone passed 500 mm in 0.67 s, at 5
   in 0.68–0.99 s for all four pastes (EN 206 asks t500 ≥ 1 s of any SCC class, measured
-  SCC 1–6 s), at 30 N1 in 1.84 s and N4 in 1.05 s (seed 1). It costs time steps: the squeeze film's
+  SCC 1–6 s), at 30 N1 in 1.84 s and N4 in 1.25 s (seed 1). It costs time steps: the squeeze film's
   dashpot bounds the step above η ≈ 10 Pa·s (docs/model.md §7).
 - β = the mix's paste_weight_share, 1 − V_s(ρ_s − ρ_p)/ρ (0.910 for mix A): the paste carries
   the hydrostatic pressure and the contacts the grains' buoyant weight (docs/model.md §6b).
@@ -120,7 +120,8 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         share = 0.0
     bingham = law == "two_phase_bingham"
     # only two_phase_bingham reads the shares; the other laws report 1 (nothing changed)
-    wall_default = 0.0 if bingham and case.test.kind in WALL_SLIP_TESTS else 1.0
+    slips = bingham and case.test.kind in WALL_SLIP_TESTS
+    wall_default = 0.0 if slips else 1.0
     return PasteCoefficients(
         alpha0=given(p.bond_alpha_0, d.alpha0), alpha1=given(p.bond_alpha_1, d.alpha1),
         yield_alpha=given(p.yield_alpha, d.yield_alpha) if bingham else 0.0,
@@ -128,8 +129,8 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
         pressure_share=float(share),
         wall_yield_share=given(p.wall_yield_share, wall_default) if bingham else 1.0,
         wall_cohesion_share=given(p.wall_cohesion_share, wall_default) if bingham else 1.0,
-        wall_film_share=given(p.wall_film_share, WALL_FILM_SHARE if wall_default == 0.0
-                              else 1.0) if bingham else 1.0)
+        wall_film_share=given(p.wall_film_share,
+                              WALL_FILM_SHARE if slips else 1.0) if bingham else 1.0)
 
 
 __all__ = ["LAW_DEFAULTS", "LawDefaults", "PasteCoefficients", "PLASTIC_VISCOSITY_PA_S",

@@ -82,7 +82,7 @@ class DischargeMonitor(Operation):
         above = snap.position[:, -1] > self.gate_level
         if not above.any():
             return False
-        m = np.broadcast_to(snap.mass, above.shape)[above]
+        m = snap.mass[above]
         descent = -float(np.dot(m, snap.velocity[above, -1])) / float(m.sum())
         return descent >= self.draining_speed
 
