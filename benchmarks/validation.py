@@ -55,7 +55,9 @@ def run(case: str, sets: list[str], out: Path, name: str, reuse: bool) -> dict:
     path = out / f"{name}.json"
     if reuse and path.exists():
         return json.loads(path.read_text())
-    cmd = [sys.executable, "-m", "scc_dem", "run", case, "--json", "--quiet", "--overwrite",
+    # a run stopped part-way (a session's end, Ctrl-C) left a checkpoint: continue it
+    again = "--resume" if reuse and (out / f"{name}.checkpoint.h5").exists() else "--overwrite"
+    cmd = [sys.executable, "-m", "scc_dem", "run", case, "--json", "--quiet", again,
            "--set", f"output.directory={out}", "--set", f"output.name={name}",
            "--set", "output.plots=false", *[a for s in sets for a in ("--set", s)]]
     res = subprocess.run(cmd, capture_output=True, text=True)
@@ -87,7 +89,7 @@ def main(argv=None) -> int:
     ap.add_argument("--pastes", default="N1,N2,N3,N4")
     ap.add_argument("--set", action="append", default=[], help="extra case overrides")
     ap.add_argument("--out", type=Path, default=Path("runs/validation"))
-    ap.add_argument("--reuse", action="store_true", help="read results already in --out")
+    ap.add_argument("--reuse", action="store_true", help="read results already in --out; continue runs that left a checkpoint")
     ap.add_argument("--no-rheometer", action="store_true")
     ap.add_argument("--no-slump", action="store_true")
     ap.add_argument("--vfunnel", action="store_true", help="also run the V-funnel cases")
