@@ -422,3 +422,62 @@ def test_an_interrupted_study_or_calibrate_keeps_its_finished_runs(monkeypatch, 
     assert "Traceback" not in res.output
     assert "interrupted (SIGTERM" in res.stderr and "after 1 runs" in res.stderr
     assert not (tmp_path / "slump_small_calibrate.json").exists()
+
+
+# ----------------------------------------------------------------------------- --reuse
+
+
+def test_reuse_reads_finished_runs_and_refuses_another_cases_file(tmp_path):
+    """A sweep run again with --reuse reads its finished runs (same results, the run files
+    untouched, nothing run); with a fixed key changed, the same names hold another case's
+    runs: exit 2 naming the key, nothing written."""
+    first = invoke(*sweep_args(tmp_path, "test.steps=20,60"), "--json", "--no-plot")
+    assert first.exit_code == 0, first.output
+    names = [f"bench_settle__steps={s}" for s in STEPS]
+    stamps = {n: (tmp_path / f"{n}.h5").stat().st_mtime_ns for n in names}
+    again = invoke(*sweep_args(tmp_path, "test.steps=20,60"), "--json", "--no-plot", "--reuse")
+    assert again.exit_code == 0, again.output
+    one, two = json.loads(first.stdout), json.loads(again.stdout)
+    assert [r["mean_height_m"] for r in two] == [r["mean_height_m"] for r in one]
+    assert [r["wall_time_s"] for r in two] == [r["wall_time_s"] for r in one]  # the run's own
+    assert [Path(r["reused"]).name for r in two] == [f"{n}.h5" for n in names]
+    assert "reused (" in again.stderr and " ok (" not in again.stderr
+    assert {n: (tmp_path / f"{n}.h5").stat().st_mtime_ns for n in names} == stamps
+
+    other = invoke(*sweep_args(tmp_path, "test.steps=20,60", "simulation.hooke_restitution=0.5"),
+                   "--no-plot", "--reuse")
+    assert other.exit_code == 2, other.output
+    assert "Traceback" not in other.output
+    assert other.stderr.count("this run file is of another case (simulation.hooke_restitution") == 2
+    assert {n: (tmp_path / f"{n}.h5").stat().st_mtime_ns for n in names} == stamps
+
+
+def test_reuse_continues_a_run_that_left_a_checkpoint(monkeypatch, tmp_path):
+    """Of three variants: the first finished (read), the second left a checkpoint (run with
+    resume), the third has nothing (run afresh); without --reuse all three run afresh."""
+    done = invoke(*sweep_args(tmp_path, "test.steps=20,21"), "--no-plot", "--quiet")
+    assert done.exit_code == 0, done.output
+    (tmp_path / "bench_settle__steps=20.h5").rename(tmp_path / "bench_settle__steps=30.h5")
+    (tmp_path / "bench_settle__steps=20.json").rename(tmp_path / "bench_settle__steps=30.json")
+    (tmp_path / "bench_settle__steps=40.checkpoint.h5").write_bytes(b"")
+    calls = []
+
+    def fake(case, resume=False):
+        calls.append((case.output.name, resume))
+        return {"mean_height_m": 1.0}, None, 0.1
+    monkeypatch.setattr(sweep_run, "run_variant", fake)
+    # the finished run's file says steps=20; renamed to steps=30 it is another case
+    plan = sw.plan_sweep(SETTLE, tiny_sets(tmp_path, "test.steps=30,40,50"))
+    with pytest.raises(SccDemError, match=r"another case \(test.steps \(20 in the file, 30"):
+        sw.run_variants(plan.variants, reuse=True)
+    assert calls == []
+    plan = sw.plan_sweep(SETTLE, tiny_sets(tmp_path, "test.steps=20,40,50"))
+    (tmp_path / "bench_settle__steps=30.h5").rename(tmp_path / "bench_settle__steps=20.h5")
+    (tmp_path / "bench_settle__steps=30.json").rename(tmp_path / "bench_settle__steps=20.json")
+    outcomes = sw.run_variants(plan.variants, reuse=True)
+    assert calls == [("bench_settle__steps=40", True), ("bench_settle__steps=50", False)]
+    assert outcomes[0].result["steps"] == 20 and outcomes[0].result["reused"]
+    assert [o.ok for o in outcomes] == [True, True, True]
+    calls.clear()
+    sw.run_variants(plan.variants)
+    assert [r for _, r in calls] == [False, False, False]

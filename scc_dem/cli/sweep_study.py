@@ -23,6 +23,10 @@ def _progress(command: str):
     def report(outcome, done: int, total: int) -> None:
         head = f"{command} [{done}/{total}] {outcome.variant.name}: "
         if outcome.ok:
+            if outcome.result.get("reused"):
+                typer.echo(f"{head}reused ({outcome.result.get('ended_by', 'done')}, "
+                           f"{outcome.result['reused']})", err=True)
+                return
             typer.echo(f"{head}ok ({outcome.result.get('ended_by', 'done')}, "
                        f"{outcome.wall_time_s:.1f} s)", err=True)
             return
@@ -32,6 +36,12 @@ def _progress(command: str):
         for line in rest:
             typer.echo(f"    {line}", err=True)
     return report
+
+
+ReuseOption = Annotated[bool, typer.Option(
+    "--reuse", help="Read the runs already finished in the output directory (the same case, "
+                    "or nothing runs) instead of running them again, and continue those "
+                    "that left a checkpoint (docs/sweeps.md).")]
 
 
 @app.command("sweep")
@@ -59,6 +69,7 @@ def sweep_command(
              "slump results).")] = True,
     json_: Annotated[bool, typer.Option(
         "--json", help="Print a JSON list of the variants' results on stdout.")] = False,
+    reuse: ReuseOption = False,
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="No progress lines (failures are still reported).")] = False,
 ):
@@ -86,7 +97,7 @@ def sweep_command(
     on_done = None if quiet else _progress("sweep")
     try:
         outcomes = sw.run_variants(plan.variants, jobs=jobs or 1, scheduler=scheduler,
-                                   on_done=on_done)
+                                   on_done=on_done, reuse=reuse)
     except sw.SweepInterrupted as stop:
         csv_file = sw.write_csv(plan, sw.with_unfinished(plan.variants, stop.outcomes),
                                 csv_path)
@@ -171,6 +182,7 @@ def study_command(
         "--plot/--no-plot", help="Plot |error| against wall time, log–log.")] = True,
     json_: Annotated[bool, typer.Option(
         "--json", help="Print the report as one JSON object on stdout.")] = False,
+    reuse: ReuseOption = False,
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="No progress lines (failures are still reported).")] = False,
 ):
@@ -200,7 +212,7 @@ def study_command(
                    f"{len(plan.seeds)} seeds), {where}", err=True)
     try:
         outcomes = sw.run_variants(plan.sweep.variants, jobs=jobs or 1, scheduler=scheduler,
-                                   on_done=None if quiet else _progress("study"))
+                                   on_done=None if quiet else _progress("study"), reuse=reuse)
     except sw.SweepInterrupted as stop:
         runs_csv = sw.write_csv(plan.sweep, sw.with_unfinished(plan.sweep.variants,
                                                                stop.outcomes),

@@ -57,15 +57,16 @@ class Outcome:
         return self.error is None
 
 
-def run_variant(case: Case) -> tuple[dict | None, str | None, float]:
+def run_variant(case: Case, resume: bool = False) -> tuple[dict | None, str | None, float]:
     """Run one variant's case: (JSON-ready result, None, wall s) or (None, message, wall s)
-    when it stops with an SccDemError. Module-level so that worker processes and Dask
-    workers can call it; any other exception (a bug) propagates."""
+    when it stops with an SccDemError; ``resume``: continue it from its checkpoint
+    (``reuse``). Module-level so that worker processes and Dask workers can call it; any
+    other exception (a bug) propagates."""
     from ..results import to_jsonable
     from ..runner import run_case
     t0 = time.perf_counter()
     try:
-        result = run_case(case, quiet=True)
+        result = run_case(case, quiet=True, resume=resume)
     except SccDemError as err:
         return None, str(err) or type(err).__name__, time.perf_counter() - t0
     return to_jsonable(result), None, time.perf_counter() - t0
@@ -132,14 +133,15 @@ def _start_worker(threads: int) -> None:
     signal.signal(signal.SIGTERM, lambda signum, frame: _WORKER_STOPPED.append("SIGTERM"))
 
 
-def _run_variant_in_worker(case: Case) -> tuple[dict | None, str | None, float]:
+def _run_variant_in_worker(case: Case, resume: bool = False
+                           ) -> tuple[dict | None, str | None, float]:
     """``run_variant`` in a worker process: not at all once the worker was told to stop;
     a run it stops ends as the error ``INTERRUPTED`` (its checkpoint kept)."""
     if _WORKER_STOPPED:
         return None, NOT_STARTED, 0.0
     t0 = time.perf_counter()
     try:
-        return run_variant(case)
+        return run_variant(case, resume)
     except KeyboardInterrupt:
         _WORKER_STOPPED.append("interrupted")
         return None, INTERRUPTED, time.perf_counter() - t0
@@ -193,19 +195,29 @@ OnDone = Callable[[Outcome, int, int], None]
 
 
 def run_variants(variants: Sequence[Variant], jobs: int = 1, scheduler: Any = None,
-                 on_done: OnDone | None = None) -> list[Outcome]:
+                 on_done: OnDone | None = None, reuse: bool = False) -> list[Outcome]:
     """Run ``variants`` and return their outcomes in variant order.
 
     ``jobs``: 1 runs them one after the other in this process; more runs them in that many
     worker processes (``spawn``), each with its share of the cores for Numba. ``scheduler``:
     a Dask scheduler address (``tcp://host:8786``) or a ``distributed.Client``; the variants
     then run on that cluster's workers (``jobs`` is not used). ``on_done(outcome, done,
-    total)`` is called as each variant finishes, in the order they finish."""
+    total)`` is called as each variant finishes, in the order they finish. ``reuse``
+    (``sweep.reuse``): a variant whose run file is finished is read, not run (its outcome
+    first, ``result["reused"]`` the file), one that left a checkpoint is continued; a
+    finished run file of another case stops the sweep before anything runs."""
     if jobs < 1:
         raise SccDemError(f"--jobs: {jobs} is out of range (expected ≥ 1)")
     total = len(variants)
     outcomes: list[Outcome | None] = [None] * total
     done = 0
+    if reuse:
+        from .reuse import DONE, RESUME, prior_runs
+        priors = prior_runs([v.case for v in variants])
+    else:
+        priors = []
+    resume = {i for i, p in enumerate(priors) if p.action == RESUME}
+    todo = [i for i in range(total) if not (priors and priors[i].action == DONE)]
 
     def finish(i, payload):
         nonlocal done
@@ -215,28 +227,35 @@ def run_variants(variants: Sequence[Variant], jobs: int = 1, scheduler: Any = No
         if on_done is not None:
             on_done(outcomes[i], done, total)
 
+    for i, p in enumerate(priors):
+        if p.action == DONE:
+            finish(i, (p.result, None, 0.0))
     with stop_signals() as got:
         try:
-            if scheduler is not None:
-                _run_dask(variants, scheduler, finish)
-            elif jobs == 1 or total == 1:
-                for i, v in enumerate(variants):
+            if not todo:
+                pass
+            elif scheduler is not None:
+                _run_dask(variants, todo, resume, scheduler, finish)
+            elif jobs == 1 or len(todo) == 1:
+                for i in todo:
                     t0 = time.perf_counter()
                     try:
-                        payload = run_variant(v.case)
+                        payload = (run_variant(variants[i].case, resume=True) if i in resume
+                                   else run_variant(variants[i].case))
                     except RunInterrupted:      # its run stopped with a checkpoint
                         finish(i, (None, INTERRUPTED, time.perf_counter() - t0))
                         raise
                     finish(i, payload)
             else:
-                _run_pool(variants, min(jobs, total), finish)
+                _run_pool(variants, todo, resume, min(jobs, len(todo)), finish)
         except KeyboardInterrupt as err:
             name = got[0] if got else (str(err) or "SIGINT")
             raise SweepInterrupted(name, list(outcomes)) from None
     return outcomes  # type: ignore[return-value]
 
 
-def _run_pool(variants: Sequence[Variant], workers: int, finish) -> None:
+def _run_pool(variants: Sequence[Variant], todo: Sequence[int], resume: set, workers: int,
+              finish) -> None:
     """The variants in ``workers`` local processes; on KeyboardInterrupt the workers are
     stopped (``_stop_workers``) and what they finished meanwhile is kept, then it goes on."""
     threads = max(1, (os.cpu_count() or 1) // workers)
@@ -244,8 +263,8 @@ def _run_pool(variants: Sequence[Variant], workers: int, finish) -> None:
                                initializer=_start_worker, initargs=(threads,))
     pending: dict = {}
     try:
-        pending = {pool.submit(_run_variant_in_worker, v.case): i
-                   for i, v in enumerate(variants)}
+        pending = {pool.submit(_run_variant_in_worker, variants[i].case, i in resume): i
+                   for i in todo}
         while pending:
             ready, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in ready:
@@ -288,15 +307,17 @@ def dask_client(scheduler: Any):
     return client, True
 
 
-def _run_dask(variants: Sequence[Variant], scheduler: Any, finish) -> None:
+def _run_dask(variants: Sequence[Variant], todo: Sequence[int], resume: set, scheduler: Any,
+              finish) -> None:
     import uuid
 
     client, owned = dask_client(scheduler)
     from distributed import as_completed
     tag = uuid.uuid4().hex[:8]
     try:
-        futures = {client.submit(run_variant, v.case, key=f"sccdem-{tag}-{v.index}-{v.name}",
-                                 pure=False): i for i, v in enumerate(variants)}
+        futures = {client.submit(run_variant, variants[i].case, i in resume,
+                                 key=f"sccdem-{tag}-{i}-{variants[i].name}", pure=False): i
+                   for i in todo}
         try:
             for fut in as_completed(futures, loop=client.loop):
                 finish(futures[fut], fut.result())
