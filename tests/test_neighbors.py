@@ -164,6 +164,9 @@ def test_history_follows_the_pair_across_a_rebuild(dim, impl):
     old_t = np.stack([key + 0.25 * a for a in range(dim)], axis=1).astype(float)
     old_r = np.stack([-key - 0.5 * a for a in range(rdim)], axis=1).astype(float)
     old_b = (key % 3).astype(np.int8)
+    # state 0 carries zero history (contact.dispatch): the transfer looks up only the others
+    old_t[old_b == 0] = 0.0
+    old_r[old_b == 0] = 0.0
     # new list: drop every fifth old pair, add pairs that were not there
     kept = [pq for q, pq in enumerate(old_pairs) if q % 5]
     added = [(i, j) for i in range(0, 100, 7) for j in (i + 3, i + 11) if (i, j) not in set(old_pairs)]
@@ -176,13 +179,14 @@ def test_history_follows_the_pair_across_a_rebuild(dim, impl):
             j = int(new_j[k])
             if (i, j) in kept_set:
                 kk = i * 1000 + j
-                assert list(new_t[k]) == [kk + 0.25 * a for a in range(dim)]
-                assert list(new_r[k]) == [-kk - 0.5 * a for a in range(rdim)]
+                live = kk % 3 != 0
+                assert list(new_t[k]) == [(kk + 0.25 * a) * live for a in range(dim)]
+                assert list(new_r[k]) == [(-kk - 0.5 * a) * live for a in range(rdim)]
                 assert new_b[k] == kk % 3
-                n_checked += 1
+                n_checked += live
             else:
                 assert not new_t[k].any() and not new_r[k].any() and new_b[k] == 0
-    assert n_checked == len(kept) > 20 and len(added) > 5
+    assert n_checked == sum((i * 1000 + j) % 3 != 0 for i, j in kept) > 20 and len(added) > 5
 
 
 @pytest.mark.parametrize("dim", [2, 3])

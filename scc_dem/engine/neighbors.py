@@ -119,15 +119,60 @@ def build_cell_list(pos, cell_size):
 
 
 @njit(cache=True)
-def _scan(pos, radius, reach, cell_start, cell_elems, ncell, counts, fill, nb_j, fill_pass):
-    """Visit each pair of elements in the same or adjacent cells once (a half stencil: the
-    cell itself and its 'forward' neighbours — 4 in 2D, 13 in 3D) and count or store it in the
-    row of the smaller index, so a pair always has the same (row, column) key whatever cells
-    its elements are in — the key ``transfer_history`` matches on."""
-    dim = pos.shape[1]
+def _candidate_bound(cell_start, ncell, dim):
+    """How many pairs the half stencil visits (an upper bound of the listed pairs): the size
+    of the buffer the one-pass scan fills. O(cells), no distances."""
     n0, n1, n2 = ncell[0], ncell[1], ncell[2]
     d2_lo, d2_hi = (-1, 2) if dim == 3 else (0, 1)
     m2 = n2 if dim == 3 else 1
+    total = 0
+    for c0 in range(n0):
+        for c1 in range(n1):
+            for c2 in range(m2):
+                c = (c0 * n1 + c1) * n2 + c2 if dim == 3 else c0 * n1 + c1
+                k = cell_start[c + 1] - cell_start[c]
+                if k == 0:
+                    continue
+                total += k * (k - 1) // 2
+                for d0 in range(0, 2):
+                    e0 = c0 + d0
+                    if e0 >= n0:
+                        continue
+                    for d1 in range(-1, 2):
+                        if d0 == 0 and d1 < 0:
+                            continue
+                        e1 = c1 + d1
+                        if e1 < 0 or e1 >= n1:
+                            continue
+                        for d2 in range(d2_lo, d2_hi):
+                            if d0 == 0 and d1 == 0 and d2 <= 0:
+                                continue
+                            if dim == 3:
+                                e2 = c2 + d2
+                                if e2 < 0 or e2 >= n2:
+                                    continue
+                                e = (e0 * n1 + e1) * n2 + e2
+                            else:
+                                e = e0 * n1 + e1
+                            total += k * (cell_start[e + 1] - cell_start[e])
+    return total
+
+
+@njit(cache=True)
+def _scan(ps, rs, reach, cell_start, cell_elems, ncell, counts, pair_row, pair_col):
+    """Visit each pair of elements in the same or adjacent cells once (a half stencil: the
+    cell itself and its 'forward' neighbours — 4 in 2D, 13 in 3D) and store each pair within
+    reach as (row, column) = (smaller index, larger) in visiting order, counting the rows, so
+    a pair always has the same key whatever cells its elements are in — the key
+    ``transfer_history`` matches on. One pass: the distances are computed once (a count pass
+    and a fill pass computed them twice). ``ps``, ``rs``: the positions and radii in cell
+    order (slot q holds element ``cell_elems[q]``), so the inner loops read memory in a row.
+    Returns the number of pairs stored."""
+    dim = ps.shape[1]
+    n0, n1, n2 = ncell[0], ncell[1], ncell[2]
+    d2_lo, d2_hi = (-1, 2) if dim == 3 else (0, 1)
+    m2 = n2 if dim == 3 else 1
+    m = 0
     for c0 in range(n0):
         for c1 in range(n1):
             for c2 in range(m2):
@@ -137,23 +182,22 @@ def _scan(pos, radius, reach, cell_start, cell_elems, ncell, counts, fill, nb_j,
                     continue
                 # pairs inside the cell
                 for q in range(s0, s1):
-                    i = cell_elems[q]
+                    x0, x1, x2, ri = ps[q, 0], ps[q, 1], ps[q, dim - 1], rs[q]
                     for q2 in range(q + 1, s1):
-                        j = cell_elems[q2]
-                        dd0 = pos[i, 0] - pos[j, 0]
-                        dd1 = pos[i, 1] - pos[j, 1]
+                        dd0 = x0 - ps[q2, 0]
+                        dd1 = x1 - ps[q2, 1]
                         d2s = dd0 * dd0 + dd1 * dd1
                         if dim == 3:
-                            dd2 = pos[i, 2] - pos[j, 2]
+                            dd2 = x2 - ps[q2, 2]
                             d2s += dd2 * dd2
-                        lim = radius[i] + radius[j] + reach
+                        lim = ri + rs[q2] + reach   # as (R_i + R_j) + reach: the same list to the bit
                         if d2s < lim * lim:
+                            i, j = cell_elems[q], cell_elems[q2]
                             row = min(i, j)
-                            if fill_pass:
-                                nb_j[fill[row]] = max(i, j)
-                                fill[row] += 1
-                            else:
-                                counts[row] += 1
+                            pair_row[m] = row
+                            pair_col[m] = max(i, j)
+                            counts[row] += 1
+                            m += 1
                 # forward neighbour cells: (d0, d1, d2) > (0, 0, 0) in lexicographic order
                 for d0 in range(0, 2):
                     e0 = c0 + d0
@@ -179,23 +223,24 @@ def _scan(pos, radius, reach, cell_start, cell_elems, ncell, counts, fill, nb_j,
                             if t0 == t1:
                                 continue
                             for q in range(s0, s1):
-                                i = cell_elems[q]
+                                x0, x1, x2 = ps[q, 0], ps[q, 1], ps[q, dim - 1]
+                                ri = rs[q]
                                 for q2 in range(t0, t1):
-                                    j = cell_elems[q2]
-                                    dd0 = pos[i, 0] - pos[j, 0]
-                                    dd1 = pos[i, 1] - pos[j, 1]
+                                    dd0 = x0 - ps[q2, 0]
+                                    dd1 = x1 - ps[q2, 1]
                                     d2s = dd0 * dd0 + dd1 * dd1
                                     if dim == 3:
-                                        dd2 = pos[i, 2] - pos[j, 2]
+                                        dd2 = x2 - ps[q2, 2]
                                         d2s += dd2 * dd2
-                                    lim = radius[i] + radius[j] + reach
+                                    lim = ri + rs[q2] + reach   # as (R_i + R_j) + reach: the same list to the bit
                                     if d2s < lim * lim:
+                                        i, j = cell_elems[q], cell_elems[q2]
                                         row = min(i, j)
-                                        if fill_pass:
-                                            nb_j[fill[row]] = max(i, j)
-                                            fill[row] += 1
-                                        else:
-                                            counts[row] += 1
+                                        pair_row[m] = row
+                                        pair_col[m] = max(i, j)
+                                        counts[row] += 1
+                                        m += 1
+    return m
 
 
 @njit(cache=True)
@@ -204,18 +249,33 @@ def build_neighbor_list(pos, radius, reach, cell_size):
     when |x_ij| < R_i + R_j + reach.
 
     pos (N, D) m; radius (N,) m (core radii); reach m (interaction range + skin);
-    cell_size m (≥ 2·max radius + reach). Returns (nb_start (N+1,) int64, nb_j (M,) int64)."""
-    n = pos.shape[0]
+    cell_size m (≥ 2·max radius + reach). Returns (nb_start (N+1,) int64, nb_j (M,) int64).
+    One scan into a buffer sized by the stencil's candidate count, then a stable counting
+    sort by row: within a row the columns keep the order the scan met them in."""
+    n, dim = pos.shape
     _, cstart, celems, lo, size, ncell = build_cell_list(pos, cell_size)
+    bound = _candidate_bound(cstart, ncell, dim)
+    pair_row = np.empty(bound, np.int64)
+    pair_col = np.empty(bound, np.int64)
     counts = np.zeros(n, np.int64)
-    nb_start = np.zeros(n + 1, np.int64)
-    dummy = np.zeros(0, np.int64)
-    _scan(pos, radius, reach, cstart, celems, ncell, counts, dummy, dummy, False)
+    ps = np.empty((n, dim))
+    rs = np.empty(n)
+    for q in range(n):
+        e = celems[q]
+        for a in range(dim):
+            ps[q, a] = pos[e, a]
+        rs[q] = radius[e]
+    m = _scan(ps, rs, reach, cstart, celems, ncell, counts, pair_row, pair_col)
+    nb_start = np.empty(n + 1, np.int64)
+    nb_start[0] = 0
     for i in range(n):
         nb_start[i + 1] = nb_start[i] + counts[i]
-    nb_j = np.empty(nb_start[n], np.int64)
+    nb_j = np.empty(m, np.int64)
     fill = nb_start[:-1].copy()
-    _scan(pos, radius, reach, cstart, celems, ncell, counts, fill, nb_j, True)
+    for q in range(m):
+        row = pair_row[q]
+        nb_j[fill[row]] = pair_col[q]
+        fill[row] += 1
     return nb_start, nb_j
 
 
@@ -224,20 +284,26 @@ def transfer_history(old_start, old_j, old_t, old_r, old_b, new_start, new_j):
     """Carry per-pair history from the old list to the new one (pairs keyed by (i, j), i < j).
 
     old_t (M, D) tangential spring, m; old_r (M, R) rolling spring, rad; old_b (M,) int8
-    bridge state. Pairs new to the list start from zero history."""
+    bridge state. Pairs new to the list start from zero history.
+
+    Only the old pairs with a non-zero state are looked up: state 0 means zero history
+    (``contact.dispatch``), which the new arrays start with — and most listed pairs are
+    apart (81–87 % in a 3D slump), so this visits a fraction of the list."""
     n = new_start.shape[0] - 1
     m = new_j.shape[0]
     new_t = np.zeros((m, old_t.shape[1]))
     new_r = np.zeros((m, old_r.shape[1]))
     new_b = np.zeros(m, np.int8)
     for i in range(n):
-        o0, o1 = old_start[i], old_start[i + 1]
-        if o0 == o1:
+        k0, k1 = new_start[i], new_start[i + 1]
+        if k0 == k1:
             continue
-        for k in range(new_start[i], new_start[i + 1]):
-            j = new_j[k]
-            for q in range(o0, o1):
-                if old_j[q] == j:
+        for q in range(old_start[i], old_start[i + 1]):
+            if old_b[q] == 0:
+                continue
+            j = old_j[q]
+            for k in range(k0, k1):
+                if new_j[k] == j:
                     for a in range(old_t.shape[1]):
                         new_t[k, a] = old_t[q, a]
                     for a in range(old_r.shape[1]):
