@@ -28,7 +28,7 @@ SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "output.frame_inte
         "--set", "simulation.contact_law=two_phase", "--set", "paste.bond_alpha_0=30",
         "--set", "paste.bond_alpha_1=30", "--set", "test.max_time_s=1.5"]
 #: results that differ between any two runs (time, where the files went)
-VARYING = {"wall_time_s", "particle_steps_per_s", "output", "json_file"}
+VARYING = {"wall_time_s", "fill_wall_time_s", "particle_steps_per_s", "output", "json_file"}
 runner = CliRunner()
 
 

@@ -120,6 +120,8 @@ def test_result_object_has_the_documented_keys(small_runs):
     assert res["relative_slump"] == pytest.approx(res["slump_mm"] / 150.0)
     assert res["slump_mm"] == pytest.approx(150.0 - res["final_height_mm"])
     assert "profile_height_m" not in res               # arrays live in the run file only
+    # the fill's settling is timed apart from the recorded run, and is not free
+    assert res["filled_to_brim"] and 0.0 < res["fill_wall_time_s"] < 600.0
     assert Path(res["json_file"]).is_file()
     assert json.loads(Path(res["json_file"]).read_text())["elements"] == res["elements"]
 

@@ -144,6 +144,30 @@ def test_errors_against_the_finest_with_the_seed_scatter(tmp_path):
     assert all(r.stats["spread_diameter_mm"]["within_scatter"] for r in study.rows)
 
 
+def test_a_runs_cost_includes_its_fill_and_an_unknown_fill_is_left_out(tmp_path):
+    """wall s / run = wall_time_s + fill_wall_time_s; once some run reports the fill's time,
+    a run without the key (made before it existed) is left out of its setting's mean rather
+    than counted at its recorded part alone; fill None (no strike-off) adds nothing."""
+    plan = st.plan_study(SMALL, ["simulation.time_step_safety=0.1,0.2"],
+                         [f"output.directory={tmp_path}"], seeds=2)
+    outs = fake_outcomes(plan, lambda f, s: 200.0)
+    by = {(o.variant.values["simulation.time_step_safety"], o.variant.values["simulation.seed"]): o
+          for o in outs}
+    by[(0.1, 1)].result["fill_wall_time_s"] = 30.0      # 10 + 30
+    by[(0.1, 2)].result["fill_wall_time_s"] = 10.0      # 10 + 10
+    by[(0.2, 1)].result["fill_wall_time_s"] = None      # no fill: 5
+    # (0.2, 2) lacks the key: left out
+    rows = {r.values["simulation.time_step_safety"]: r for r in st.summarise(plan, outs).rows}
+    assert rows[0.1].wall_time_s == pytest.approx(30.0)
+    assert rows[0.2].wall_time_s == pytest.approx(5.0)
+    assert st.run_wall_time({"wall_time_s": 4.0}, fill_known=False) == 4.0
+    assert st.run_wall_time({"wall_time_s": 4.0}, fill_known=True) is None
+    # no run reports the fill: the recorded part is all there is
+    rows = {r.values["simulation.time_step_safety"]: r
+            for r in st.summarise(plan, fake_outcomes(plan, lambda f, s: 200.0)).rows}
+    assert rows[0.2].wall_time_s == pytest.approx(5.0)
+
+
 def test_richardson_reference_and_the_report_files(tmp_path):
     plan = st.plan_study(SMALL, ["simulation.time_step_safety=0.05,0.1,0.2"],
                          [f"output.directory={tmp_path}"], seeds=2,

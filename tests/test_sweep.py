@@ -283,7 +283,7 @@ def test_a_dead_worker_fails_its_variants_only(monkeypatch, tmp_path):
         def __init__(self, **kwargs):
             self.calls = 0
 
-        def submit(self, fn, case):
+        def submit(self, fn, case, resume=False):
             fut = Future()
             self.calls += 1
             if self.calls == 1:

@@ -139,6 +139,12 @@ class Prelude:
         self.checkpointer.sim = sim
         return self.checkpointer.wrap(progress)
 
+    def wall_time(self) -> float | None:
+        """Wall seconds the prelude has taken so far, the runs before a resume included
+        (None when it is not being checkpointed: run again on the way to a checkpoint of the
+        recorded run)."""
+        return self.checkpointer.wall_time() if self.checkpointer is not None else None
+
     def finish(self) -> None:
         """The prelude is done. A resume from a checkpoint taken in it ends here: the
         recorded run starts afresh (its checkpoints then replace the prelude's)."""

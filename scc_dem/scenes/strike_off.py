@@ -80,10 +80,13 @@ class StruckSample:
     mass_scale_factors: tuple = ()    # each pass's factor
     struck_per_pass: tuple = ()       # elements struck off in each pass
     tops_m: tuple = ()                # highest element top before each pass's strike-off
+    fill_wall_time_s: float | None = None   # the settling's wall time, all passes, s
 
     VALUES = ("poured", "struck", "struck_mass_kg", "target_mass_kg", "mass_scale_factor",
               "settled_top_m", "settled_at_s")
-    PASSES = ("strike_off_passes", "mass_scale_factors", "struck_per_pass", "tops_m")
+    # (optional: a checkpoint written before they were kept lacks them)
+    PASSES = ("strike_off_passes", "mass_scale_factors", "struck_per_pass", "tops_m",
+              "fill_wall_time_s")
 
     def outcome(self) -> PreludeOutcome:
         """The sample as the prelude's outcome (for ``recorder.prelude``: the run's
@@ -208,6 +211,7 @@ def settle_and_strike_off(case, positions, elements: Elements, walls, brim: floa
     sample.mass_scale_factors = tuple(d["factor"] for d in done)
     sample.struck_per_pass = tuple(d["struck"] for d in done)
     sample.tops_m = tuple(d["top"] for d in done)
+    sample.fill_wall_time_s = prelude.wall_time()
     prelude.finish()
     return sample
 

@@ -30,11 +30,11 @@ from .report import (plot_error_vs_cost, setting_label, table_rows, to_json, wri
                      write_json)
 from .richardson import Richardson, _ratio, richardson
 from .summary import (SettingRow, Study, _finite, _group_key, _mean_std, _reference,
-                      summarise)
+                      run_wall_time, summarise)
 
 __all__ = [
     "EXTRAPOLATION_TARGETS", "FINER_IS_LARGER", "HEADLINES", "SCATTER_FACTOR", "SEED_KEY",
     "Richardson", "SettingRow", "Study", "StudyPlan", "plan_study", "plot_error_vs_cost",
-    "richardson", "setting_label", "summarise", "table_rows", "to_json", "write_csv",
+    "richardson", "run_wall_time", "setting_label", "summarise", "table_rows", "to_json", "write_csv",
     "write_json",
 ]

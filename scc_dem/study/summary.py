@@ -50,15 +50,31 @@ def _finite(v: Any) -> bool:
     return _number(v) and math.isfinite(v)
 
 
+def run_wall_time(result: dict, fill_known: bool) -> float | None:
+    """A run's cost in wall seconds: the recorded run (``wall_time_s``) plus the brim-full
+    fill's settling before it (``fill_wall_time_s``; None: the scene had none). When some
+    run of the study reports the fill's time (``fill_known``), a run made before results
+    carried that key gives None — its whole cost is not known, and counting only its
+    recorded part would make it look cheap."""
+    wall = result.get("wall_time_s")
+    if not _finite(wall):
+        return None
+    if "fill_wall_time_s" not in result:
+        return None if fill_known else wall
+    fill = result["fill_wall_time_s"]
+    return wall + fill if _finite(fill) else wall
+
+
 def summarise(plan: StudyPlan, outcomes: Sequence[sw.Outcome]) -> Study:
     """Group the runs by ladder setting and compare each with the reference (module doc)."""
     groups: dict[tuple, list[sw.Outcome]] = {}
     for o in outcomes:
         groups.setdefault(tuple(o.variant.values[k] for k in plan.keys), []).append(o)
+    fill_known = any(o.ok and o.result and "fill_wall_time_s" in o.result for o in outcomes)
     rows: list[SettingRow] = []
     for setting, runs in groups.items():
         good = [o.result for o in runs if o.ok and o.result]
-        walls = [r["wall_time_s"] for r in good if _finite(r.get("wall_time_s"))]
+        walls = [w for w in (run_wall_time(r, fill_known) for r in good) if w is not None]
         psteps = [r["particle_steps_per_s"] * r["wall_time_s"] for r in good
                   if _finite(r.get("particle_steps_per_s")) and _finite(r.get("wall_time_s"))]
         row = SettingRow(dict(zip(plan.keys, setting)), len(runs), len(good),

@@ -115,6 +115,9 @@ def run(case: Case, log=None, progress=None) -> dict:
         "strike_off_passes": struck.strike_off_passes if struck else 0,
         "filled_to_brim": struck is not None,
         "poured_elements": struck.poured if struck else int(sim.state.n),
+        # the brim-full fill's settling (the prelude) is not in wall_time_s, which times
+        # the recorded run: a 3D pour of twice the sample from a 2 m hopper is a large share
+        "fill_wall_time_s": struck.fill_wall_time_s if struck else None,
         "reference_diameter_mm": 2e3 * geom.bottom_radius,
         "reference_height_mm": geom.height * 1e3,
     })

@@ -162,6 +162,7 @@ def run(case: Case, log=None, progress=None) -> dict:
         "filled_to_brim": struck is not None,
         "fill_at_rest_s": gate_at,
         "poured_elements": struck.poured if struck else int(len(elements.radius)),
+        "fill_wall_time_s": struck.fill_wall_time_s if struck else None,   # not in wall_time_s
         "struck_off_elements": struck.struck if struck else 0,
         "struck_mass_kg": struck.struck_mass_kg if struck else None,
         "reference_mass_kg": struck.target_mass_kg if struck else None,
