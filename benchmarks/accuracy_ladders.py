@@ -60,8 +60,11 @@ LADDERS = {
 }
 
 
+RUNS = [ROOT / "runs" / "accuracy"]     # --runs
+
+
 def directory(name: str) -> Path:
-    return ROOT / "runs" / "accuracy" / name
+    return RUNS[0] / name
 
 
 def study_args(name: str) -> list[str]:
@@ -266,10 +269,13 @@ def main(argv=None) -> int:
     ap.add_argument("--report-only", action="store_true",
                     help="run nothing: report the complete ladders, list the others")
     ap.add_argument("--list", action="store_true", help="the ladders and their progress")
+    ap.add_argument("--runs", type=Path, default=RUNS[0], metavar="DIR",
+                    help="where the ladders' runs go, one folder each (default runs/accuracy)")
     ap.add_argument("--share", action="append", type=Path, default=[], metavar="DIR",
                     help="also take finished runs of the same case from DIR (repeatable)")
     ap.add_argument("--no-doc", action="store_true", help="print, do not write docs/accuracy.md")
     a = ap.parse_args(argv)
+    RUNS[0] = a.runs.resolve()
     names = [n for n in a.only.split(",") if n]
     unknown = [n for n in names if n not in LADDERS]
     if unknown:
