@@ -139,11 +139,13 @@ def share_runs(name: str, elsewhere: list[Path]) -> int:
 def run_study(name: str, jobs: int) -> dict | None:
     """``sccdem study … --reuse --json``: the report, or None when it failed."""
     cmd = [sys.executable, "-m", "scc_dem", "study", *study_args(name), "--reuse", "--json",
-           "--quiet", "--jobs", str(jobs)]
+           "--jobs", str(jobs)]
     print(f"{name}: {' '.join(cmd[2:])}", file=sys.stderr, flush=True)
-    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    # the study's progress lines (one per run: reused, ok, failed) go to our stderr as
+    # they come; its JSON report is read from stdout
+    res = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True)
     if res.returncode not in (0, 1) or not res.stdout.strip():
-        print(f"{name}: exit {res.returncode}: {res.stderr.strip()[-600:]}", file=sys.stderr)
+        print(f"{name}: exit {res.returncode}", file=sys.stderr)
         return None
     return json.loads(res.stdout)
 
