@@ -6,7 +6,8 @@ import pytest
 
 from scc_dem.contact import LAW_HOOKE, hooke_params
 from scc_dem.engine import Simulation, make_state
-from scc_dem.engine.neighbors import (MAX_CELLS_PER_ELEMENT, brute_force_pairs, build_cell_list,
+from scc_dem.engine.neighbors import (MAX_CELLS_PER_ELEMENT, PAIR_BUFFER_PER_ELEMENT,
+                                      brute_force_pairs, build_cell_list,
                                       build_neighbor_list, needs_rebuild, pairs_of, transfer_history)
 from scc_dem.engine.timestep import choose_time_step
 from scc_dem.walls import Plane, WallSet
@@ -40,6 +41,20 @@ def test_list_equals_brute_force_on_polydisperse_clouds(dim, reach):
     nb_start, nb_j = build_neighbor_list(pos, radius, reach, cell)
     check_list(pos, radius, reach, nb_start, nb_j)
     assert len(nb_j) > n // 4                              # the case is not trivially empty
+
+
+@pytest.mark.parametrize("impl", ["jit", "python"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_more_pairs_than_the_scan_buffer_are_all_listed(dim, impl):
+    """A packing with more pairs per element than the one-pass buffer holds (a reach of
+    several diameters) is scanned again at its size: still exactly the brute-force list."""
+    fn = build_neighbor_list if impl == "jit" else build_neighbor_list.py_func
+    n = 300
+    pos, radius = cloud(dim, n, 0.02 if dim == 2 else 0.01, seed=5)
+    reach = 6e-3
+    nb_start, nb_j = fn(pos, radius, reach, 2 * radius.max() + reach)
+    assert len(nb_j) > PAIR_BUFFER_PER_ELEMENT * n + 64        # the second scan ran
+    check_list(pos, radius, reach, nb_start, nb_j)
 
 
 @pytest.mark.parametrize("dim", [2, 3])

@@ -19,6 +19,9 @@ from numba import njit
 from ..walls import wall_distance
 
 MAX_CELLS_PER_ELEMENT = 8   # cap on the grid size: a sparse cloud gets larger cells, never O(N²) memory
+#: The one-pass scan's buffer, pairs per element: a half list holds 2–6 in the scenes (the
+#: pour's dense fill the most); a packing with more is scanned a second time at its size.
+PAIR_BUFFER_PER_ELEMENT = 8
 
 
 @njit(cache=True)
@@ -119,46 +122,6 @@ def build_cell_list(pos, cell_size):
 
 
 @njit(cache=True)
-def _candidate_bound(cell_start, ncell, dim):
-    """How many pairs the half stencil visits (an upper bound of the listed pairs): the size
-    of the buffer the one-pass scan fills. O(cells), no distances."""
-    n0, n1, n2 = ncell[0], ncell[1], ncell[2]
-    d2_lo, d2_hi = (-1, 2) if dim == 3 else (0, 1)
-    m2 = n2 if dim == 3 else 1
-    total = 0
-    for c0 in range(n0):
-        for c1 in range(n1):
-            for c2 in range(m2):
-                c = (c0 * n1 + c1) * n2 + c2 if dim == 3 else c0 * n1 + c1
-                k = cell_start[c + 1] - cell_start[c]
-                if k == 0:
-                    continue
-                total += k * (k - 1) // 2
-                for d0 in range(0, 2):
-                    e0 = c0 + d0
-                    if e0 >= n0:
-                        continue
-                    for d1 in range(-1, 2):
-                        if d0 == 0 and d1 < 0:
-                            continue
-                        e1 = c1 + d1
-                        if e1 < 0 or e1 >= n1:
-                            continue
-                        for d2 in range(d2_lo, d2_hi):
-                            if d0 == 0 and d1 == 0 and d2 <= 0:
-                                continue
-                            if dim == 3:
-                                e2 = c2 + d2
-                                if e2 < 0 or e2 >= n2:
-                                    continue
-                                e = (e0 * n1 + e1) * n2 + e2
-                            else:
-                                e = e0 * n1 + e1
-                            total += k * (cell_start[e + 1] - cell_start[e])
-    return total
-
-
-@njit(cache=True)
 def _scan(ps, rs, reach, cell_start, cell_elems, ncell, counts, pair_row, pair_col):
     """Visit each pair of elements in the same or adjacent cells once (a half stencil: the
     cell itself and its 'forward' neighbours — 4 in 2D, 13 in 3D) and store each pair within
@@ -167,8 +130,10 @@ def _scan(ps, rs, reach, cell_start, cell_elems, ncell, counts, pair_row, pair_c
     ``transfer_history`` matches on. One pass: the distances are computed once (a count pass
     and a fill pass computed them twice). ``ps``, ``rs``: the positions and radii in cell
     order (slot q holds element ``cell_elems[q]``), so the inner loops read memory in a row.
-    Returns the number of pairs stored."""
+    Returns the number of pairs found; only the first ``len(pair_row)`` are stored (the
+    caller scans again with a buffer that size when there were more)."""
     dim = ps.shape[1]
+    cap = pair_row.shape[0]
     n0, n1, n2 = ncell[0], ncell[1], ncell[2]
     d2_lo, d2_hi = (-1, 2) if dim == 3 else (0, 1)
     m2 = n2 if dim == 3 else 1
@@ -194,8 +159,9 @@ def _scan(ps, rs, reach, cell_start, cell_elems, ncell, counts, pair_row, pair_c
                         if d2s < lim * lim:
                             i, j = cell_elems[q], cell_elems[q2]
                             row = min(i, j)
-                            pair_row[m] = row
-                            pair_col[m] = max(i, j)
+                            if m < cap:
+                                pair_row[m] = row
+                                pair_col[m] = max(i, j)
                             counts[row] += 1
                             m += 1
                 # forward neighbour cells: (d0, d1, d2) > (0, 0, 0) in lexicographic order
@@ -236,8 +202,9 @@ def _scan(ps, rs, reach, cell_start, cell_elems, ncell, counts, pair_row, pair_c
                                     if d2s < lim * lim:
                                         i, j = cell_elems[q], cell_elems[q2]
                                         row = min(i, j)
-                                        pair_row[m] = row
-                                        pair_col[m] = max(i, j)
+                                        if m < cap:
+                                            pair_row[m] = row
+                                            pair_col[m] = max(i, j)
                                         counts[row] += 1
                                         m += 1
     return m
@@ -250,13 +217,14 @@ def build_neighbor_list(pos, radius, reach, cell_size):
 
     pos (N, D) m; radius (N,) m (core radii); reach m (interaction range + skin);
     cell_size m (≥ 2·max radius + reach). Returns (nb_start (N+1,) int64, nb_j (M,) int64).
-    One scan into a buffer sized by the stencil's candidate count, then a stable counting
-    sort by row: within a row the columns keep the order the scan met them in."""
+    One scan into a buffer of PAIR_BUFFER_PER_ELEMENT pairs per element (scanned again, at
+    the size found, in the rare packing that holds more), then a stable counting sort by
+    row: within a row the columns keep the order the scan met them in."""
     n, dim = pos.shape
     _, cstart, celems, lo, size, ncell = build_cell_list(pos, cell_size)
-    bound = _candidate_bound(cstart, ncell, dim)
-    pair_row = np.empty(bound, np.int64)
-    pair_col = np.empty(bound, np.int64)
+    cap = PAIR_BUFFER_PER_ELEMENT * n + 64
+    pair_row = np.empty(cap, np.int64)
+    pair_col = np.empty(cap, np.int64)
     counts = np.zeros(n, np.int64)
     ps = np.empty((n, dim))
     rs = np.empty(n)
@@ -266,6 +234,11 @@ def build_neighbor_list(pos, radius, reach, cell_size):
             ps[q, a] = pos[e, a]
         rs[q] = radius[e]
     m = _scan(ps, rs, reach, cstart, celems, ncell, counts, pair_row, pair_col)
+    if m > cap:
+        pair_row = np.empty(m, np.int64)
+        pair_col = np.empty(m, np.int64)
+        counts[:] = 0
+        _scan(ps, rs, reach, cstart, celems, ncell, counts, pair_row, pair_col)
     nb_start = np.empty(n + 1, np.int64)
     nb_start[0] = 0
     for i in range(n):
