@@ -202,15 +202,15 @@ def recommend(report: dict, headline: str) -> str:
     text = f"the finest's wall time per run {wall_f:.4g} s ({how}); "
     if both:
         w, v, _, _, rel = both[0]
-        return text + (f"**{key} = {v:g}** is the cheapest setting within 2 % (or the seed "
-                       f"scatter) at ≤ 1/10 of it: {100 * rel:+.1f} % at {w:.4g} s per run")
+        return text + (f"**{key} = {v:g}** is the cheapest setting within 2 % or the seed "
+                       f"scatter at ≤ 1/10 of it: {100 * rel:+.1f} % at {w:.4g} s per run")
     close = sorted(x for x in ok if x[2])
     cheap = sorted((abs(x[4]), x) for x in ok if x[3])
     parts = [text + "no setting is both within 2 % and at ≤ 1/10 of it"]
     if close:
         w, v, _, _, rel = close[0]
-        parts.append(f"the cheapest within 2 %: {key} = {v:g} ({100 * rel:+.1f} %, {w:.4g} s, "
-                     f"{w / wall_f:.2g} of the finest's)")
+        parts.append(f"the cheapest within 2 % or the seed scatter: {key} = {v:g} "
+                     f"({100 * rel:+.1f} %, {w:.4g} s, {w / wall_f:.2g} of the finest's)")
     if cheap:
         _, (w, v, _, _, rel) = cheap[0]
         parts.append(f"the closest at ≤ 1/10 of it: {key} = {v:g} ({100 * rel:+.1f} %)")
