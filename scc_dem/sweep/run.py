@@ -230,11 +230,11 @@ def run_variants(variants: Sequence[Variant], jobs: int = 1, scheduler: Any = No
     for i, p in enumerate(priors):
         if p.action == DONE:
             finish(i, (p.result, None, 0.0))
+    if not todo:
+        return outcomes  # type: ignore[return-value]
     with stop_signals() as got:
         try:
-            if not todo:
-                pass
-            elif scheduler is not None:
+            if scheduler is not None:
                 _run_dask(variants, todo, resume, scheduler, finish)
             elif jobs == 1 or len(todo) == 1:
                 for i in todo:
