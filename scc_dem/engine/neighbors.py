@@ -6,8 +6,9 @@ bridge rupture distance for the two-phase law) plus the Verlet skin. It is rebui
 element has moved more than half the skin since the last build (``needs_rebuild``); building is
 O(N) (counting sort into cells, then a 3^D-cell stencil per element). Pair history (tangential
 spring, rolling spring, bridge state) is carried from the old list to the new one by
-``transfer_history``, so bridges survive rebuilds. CSR rows are built in two passes (count,
-fill), so no fixed capacity can overflow.
+``transfer_history``, so bridges survive rebuilds. The list is built in one scan into a pair
+buffer (scanned again at the size found when a packing holds more pairs than it), then
+sorted into CSR rows: no fixed capacity can overflow.
 """
 from __future__ import annotations
 
