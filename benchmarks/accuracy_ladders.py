@@ -80,20 +80,25 @@ def study_args(name: str) -> list[str]:
     return args
 
 
-def progress(name: str) -> tuple[int, int]:
-    """(runs finished, runs in the ladder), from the run files in its directory."""
+def plan(name: str):
+    """The ladder's study plan (every run's case), its runs in ``directory(name)``."""
     from scc_dem.study.plan import plan_study
     case, vary, sets, seeds, extrapolate, _ = LADDERS[name]
-    plan = plan_study(ROOT / case, vary, sets + [f"output.directory={directory(name)}"], seeds,
+    return plan_study(ROOT / case, vary, sets + [f"output.directory={directory(name)}"], seeds,
                       (), extrapolate)
-    done = sum((directory(name) / f"{v.name}.h5").exists() for v in plan.sweep.variants)
-    return done, len(plan.sweep.variants)
+
+
+def progress(name: str) -> tuple[int, int]:
+    """(runs finished, runs in the ladder), from the run files in its directory."""
+    variants = plan(name).sweep.variants
+    done = sum((directory(name) / f"{v.name}.h5").exists() for v in variants)
+    return done, len(variants)
 
 
 def _case_key(resolved: dict) -> str:
     """A run's answer depends on every section of its resolved case but [output]."""
-    from scc_dem.sweep.reuse import NOT_COMPARED, _normalised
-    return json.dumps({k: v for k, v in _normalised(resolved).items() if k not in NOT_COMPARED},
+    from scc_dem.sweep.reuse import NOT_COMPARED, normalised_case
+    return json.dumps({k: v for k, v in normalised_case(resolved).items() if k not in NOT_COMPARED},
                       sort_keys=True)
 
 
@@ -104,12 +109,8 @@ def share_runs(name: str, elsewhere: list[Path]) -> int:
     the validation's N3 runs. ``sccdem study --reuse`` then checks each linked file's case
     again. Returns how many were linked."""
     from scc_dem.output import read_run
-    from scc_dem.study.plan import plan_study
-    case, vary, sets, seeds, extrapolate, _ = LADDERS[name]
     here = directory(name)
-    plan = plan_study(ROOT / case, vary, sets + [f"output.directory={here}"], seeds, (),
-                      extrapolate)
-    wanted = {_case_key(v.case.resolved()): v.name for v in plan.sweep.variants
+    wanted = {_case_key(v.case.resolved()): v.name for v in plan(name).sweep.variants
               if not (here / f"{v.name}.h5").exists()}
     if not wanted:
         return 0

@@ -45,7 +45,7 @@ class Prior:
     result: dict | None = None
 
 
-def _normalised(tree: Any) -> Any:
+def normalised_case(tree: Any) -> Any:
     """A resolved case as its run file stores it (JSON: tuples become lists)."""
     from ..results import to_jsonable
     return json.loads(json.dumps(to_jsonable(tree)))
@@ -80,7 +80,7 @@ def prior_run(case: Case) -> Prior:
     h5 = paths["h5"]
     if h5.exists():
         run = read_run(h5)
-        differs = first_difference(run["case_resolved"], _normalised(case.resolved()))
+        differs = first_difference(run["case_resolved"], normalised_case(case.resolved()))
         if differs:
             raise SccDemError(
                 f"{h5}: --reuse: this run file is of another case ({differs}); move it "
