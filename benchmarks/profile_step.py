@@ -30,7 +30,7 @@ from numba import njit
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from scc_dem.contact.params import LAW_BINGHAM, LAW_HOOKE, LAW_TWO_PHASE  # noqa: E402
+from scc_dem.contact.params import LAW_BINGHAM, LAW_HOOKE, LAW_TAGS, LAW_TWO_PHASE  # noqa: E402
 from scc_dem.engine import forces as F  # noqa: E402
 from scc_dem.engine import integrate as I  # noqa: E402
 from scc_dem.engine import neighbors as NB  # noqa: E402
@@ -40,7 +40,7 @@ from scc_dem.engine import simulation as S  # noqa: E402
 @njit(cache=True, error_model="numpy", fastmath=F.FAST, parallel=True)
 def _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf, tbuf):
-    # the law as a compile-time constant, as in forces.compute_forces
+    # the law as a compile-time constant, as in forces' per-law kernels
     if law == LAW_HOOKE:
         return F._pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                             force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
@@ -87,12 +87,13 @@ class Profile:
         self.n = 0
         self.warm = False
 
-    def timed_advance(self, n_steps, law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
+    def timed_advance(self, n_steps, law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                       inertia, force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
                       pos_at_build, half_skin, reach, cell_size, w_type, w_geom, w_offset, w_vel,
                       w_active, w_start, w_idx, w_offset_at_build, hw_t, hw_r, hw_b, mof, status,
                       fbuf, tbuf, w_force, w_impulse):
         """``integrate.advance`` step by step from Python, timing each phase."""
+        law = next(k for k, t in LAW_TAGS.items() if type(t) is type(law_tag))
         pc = time.perf_counter
         ph = self.phase
         t_all = pc()

@@ -2,8 +2,10 @@
 
 A NamedTuple (not a positional float array) keeps names inside the kernels; all fields are
 floats so Numba sees a homogeneous tuple. Each law reads the fields it needs; the integer
-``LAW_*`` constants select the law inside kernels (passing jitted functions into cached
-kernels would break Numba's cache).
+``LAW_*`` constants select the law inside kernels. Between kernels a law travels as an empty
+tuple of its own type (``LAW_TAGS``): a chunk loop given ``BinghamLaw()`` is compiled for that
+law alone, and its type pickles by name, so the compiled loop caches (a jitted function passed
+as an argument would not: its type changes from process to process and every run recompiles).
 """
 from __future__ import annotations
 
@@ -14,6 +16,22 @@ LAW_HOOKE = 0
 LAW_TWO_PHASE = 1
 LAW_BINGHAM = 2        # the four-zone normal law with a yield-stress (Bingham) paste in shear
 LAWS = {"hooke": LAW_HOOKE, "two_phase": LAW_TWO_PHASE, "two_phase_bingham": LAW_BINGHAM}
+
+
+class HookeLaw(NamedTuple):
+    """The Hooke law, as a type the compiler dispatches on (see the module docstring)."""
+
+
+class TwoPhaseLaw(NamedTuple):
+    """The paper's four-zone law, as a type the compiler dispatches on."""
+
+
+class BinghamLaw(NamedTuple):
+    """The four-zone law with the Bingham paste, as a type the compiler dispatches on."""
+
+
+#: the tag of each law, by its ``LAW_*`` number
+LAW_TAGS = {LAW_HOOKE: HookeLaw(), LAW_TWO_PHASE: TwoPhaseLaw(), LAW_BINGHAM: BinghamLaw()}
 
 
 class ContactParams(NamedTuple):

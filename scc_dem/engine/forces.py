@@ -17,10 +17,12 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import overload
 
 from ..contact.bingham import bingham_interaction, bingham_rolling, bingham_tangential, paste_area
 from ..contact.dispatch import normal_interaction
-from ..contact.params import LAW_BINGHAM, LAW_HOOKE, LAW_TWO_PHASE
+from ..contact.params import (LAW_BINGHAM, LAW_HOOKE, LAW_TAGS, LAW_TWO_PHASE, BinghamLaw,
+                              HookeLaw, TwoPhaseLaw)
 from ..walls import wall_distance
 
 # Float division by zero must not raise inside the hot loop (Numba's default Python error
@@ -455,11 +457,78 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
     return oks.all()
 
 
+# One compiled kernel per law, each with its law as a compile-time constant: the compiler
+# prunes the other laws' branches from the inlined pair and wall loops, and a run compiles only
+# the kernel of the law it uses. (One kernel branching over the three laws held three copies of
+# the loops and took ~5 min to compile — half of a cold CI run, paid again in every new cache.)
+# Their arguments are ``compute_forces``'s, without the law.
+
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
-def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+def hooke_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+                 nb_start, nb_j, hist_t, hist_r, hist_b,
+                 w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                 max_overlap_fraction, status, fbuf, tbuf, w_force):
+    if _pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
+                  status, fbuf, tbuf):
+        _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+               max_overlap_fraction, status, w_force)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
+def two_phase_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+                     nb_start, nb_j, hist_t, hist_r, hist_b,
+                     w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                     max_overlap_fraction, status, fbuf, tbuf, w_force):
+    if _pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
+                  status, fbuf, tbuf):
+        _walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+               max_overlap_fraction, status, w_force)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
+def bingham_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
                    max_overlap_fraction, status, fbuf, tbuf, w_force):
+    if _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
+                  status, fbuf, tbuf):
+        _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+               max_overlap_fraction, status, w_force)
+
+
+#: the force kernel of each law, by its ``LAW_*`` number
+FORCE_KERNELS = {LAW_HOOKE: hooke_forces, LAW_TWO_PHASE: two_phase_forces,
+                 LAW_BINGHAM: bingham_forces}
+_KERNEL_OF_TAG = {HookeLaw: hooke_forces, TwoPhaseLaw: two_phase_forces,
+                  BinghamLaw: bingham_forces}
+assert set(_KERNEL_OF_TAG) == {type(t) for t in LAW_TAGS.values()}
+
+
+def law_forces(law_tag, *args):
+    """The force kernel of the law ``law_tag`` (a ``contact.params.LAW_TAGS`` value) on ``args``
+    (``compute_forces``'s, without the law). Inside a kernel the choice is made when the caller
+    is compiled — the caller holds a call to that one kernel (the overload below)."""
+    _KERNEL_OF_TAG[type(law_tag)](*args)
+
+
+@overload(law_forces)
+def _law_forces_for_tag(law_tag, *args):
+    kernel = _KERNEL_OF_TAG.get(getattr(law_tag, "instance_class", None))
+    if kernel is None:
+        return None
+
+    def call(law_tag, *args):
+        kernel(*args)
+    return call
+
+
+def compute_forces(law, *args):
     """Zero forces, add gravity (g = (gx, gy, gz) m/s²), every listed pair and every active wall.
 
     Walls: w_offset (W, 3) m and w_vel (W, 3) m/s (their current displacement and velocity;
@@ -470,30 +539,10 @@ def compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
     fbuf (C, N, D), tbuf (C, N, R): per-chunk buffers of the parallel pair pass; C = 1 (shape
     (1, 0, D) will do) runs serially. w_force (W, 3) N: the force each wall exerts on the
     elements at this step (set by the wall pass; left as it was if the pair pass tripped a
-    guard)."""
-    # The law is a compile-time constant inside each call below, so the compiler prunes the
-    # other laws' branches from the pair and wall loops (zero-cost dispatch).
-    if law == LAW_HOOKE:
-        ok = _pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                        torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
-                        status, fbuf, tbuf)
-        if ok:
-            _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                   w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, w_force)
-    elif law == LAW_BINGHAM:
-        ok = _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
-                        force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
-                        max_overlap_fraction, status, fbuf, tbuf)
-        if ok:
-            _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                   w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, w_force)
-    else:
-        ok = _pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
-                        force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
-                        max_overlap_fraction, status, fbuf, tbuf)
-        if ok:
-            _walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                   w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, w_force)
+    guard).
+
+    From Python: the kernel of ``law`` (``FORCE_KERNELS``) with the rest of the arguments:
+    p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque, nb_start, nb_j,
+    hist_t, hist_r, hist_b, w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t,
+    hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force."""
+    FORCE_KERNELS[law](*args)

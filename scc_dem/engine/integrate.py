@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .forces import STATUS_NONFINITE, STATUS_OK, compute_forces
+from .forces import STATUS_NONFINITE, STATUS_OK, law_forces
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history, walls_moved
 
 
@@ -80,12 +80,13 @@ def all_finite(a):
 
 
 @njit(cache=True)
-def advance(n_steps, law, p, dt, gx, gy, gz,
+def advance(n_steps, law_tag, p, dt, gx, gy, gz,
             pos, vel, omega, radius, layer, mass, inertia, force, torque,
             nb_start, nb_j, hist_t, hist_r, hist_b, pos_at_build, half_skin, reach, cell_size,
             w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, w_offset_at_build,
             hw_t, hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, w_impulse):
-    """Advance ``n_steps`` velocity-Verlet steps (see the module docstring for the order).
+    """Advance ``n_steps`` velocity-Verlet steps (see the module docstring for the order) under
+    the law ``law_tag`` (``contact.params.LAW_TAGS[law]``: compiled once per law, for that law).
 
     Returns (steps done, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx):
     the neighbour and wall-candidate lists and the history arrays are new objects after a
@@ -115,10 +116,10 @@ def advance(n_steps, law, p, dt, gx, gy, gz,
             pos_at_build[:, :] = pos
             w_offset_at_build[:, :] = w_offset
             rebuilds += 1
-        compute_forces(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
-                       nb_start, nb_j, hist_t, hist_r, hist_b,
-                       w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                       max_overlap_fraction, status, fbuf, tbuf, w_force)
+        law_forces(law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                   torque, nb_start, nb_j, hist_t, hist_r, hist_b,
+                   w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                   max_overlap_fraction, status, fbuf, tbuf, w_force)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_impulse[w, c] += dt * w_force[w, c]

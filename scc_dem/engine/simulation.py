@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..contact.params import LAW_HOOKE, ContactParams, rupture_distance
+from ..contact.params import LAW_HOOKE, LAW_TAGS, ContactParams, rupture_distance
 from ..errors import StabilityError
 from ..walls import WallSet, wall_distance
 from . import checkpoint_state as _checkpoint
@@ -301,7 +301,7 @@ class Simulation:
             wt, wg, wo, wv, wa = self._wall_arrays()
             (done, rb, self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
              self._w_start, self._w_idx) = advance(
-                n, self.law, self.params, self.dt, gx, gy, gz,
+                n, LAW_TAGS[self.law], self.params, self.dt, gx, gy, gz,
                 s.position, s.velocity, s.angular_velocity, s.radius, s.layer, s.mass, s.inertia,
                 s.force, s.torque, self._nb_start, self._nb_j, self._hist_t, self._hist_r,
                 self._hist_b, self._pos_at_build, 0.5 * self.skin, self.reach, self.cell_size,
