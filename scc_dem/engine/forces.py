@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
 from numba.extending import overload
 
 from ..contact.bingham import bingham_interaction, bingham_rolling, bingham_tangential, paste_area
@@ -267,6 +267,53 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
     return True
 
 
+# The pair loop compiled once per law, outside the force kernels: the serial pass and the
+# parallel chunks call the same compiled loop (inlined at both, the kernel held two copies of
+# it and took twice as long to compile; the call costs nothing beside a chunk of pairs).
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def hooke_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+    return _pairs(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def two_phase_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                    nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0,
+                    row1):
+    return _pairs(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def bingham_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+    return _pairs(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+
+
+_PAIRS_OF_LAW = {LAW_HOOKE: hooke_pairs, LAW_TWO_PHASE: two_phase_pairs,
+                 LAW_BINGHAM: bingham_pairs}
+
+
+def law_pairs(law, *args):
+    """The pair loop of ``law`` on ``args`` (``_pairs``'s, without the law). In a kernel whose
+    law is a constant (the per-law force kernels below) the overload calls that law's loop."""
+    return _PAIRS_OF_LAW[law](*args)
+
+
+@overload(law_pairs)
+def _law_pairs_for_constant(law, *args):
+    if not isinstance(law, types.IntegerLiteral):
+        return None
+    loop = _PAIRS_OF_LAW[law.literal_value]
+
+    def call(law, *args):
+        return loop(*args)
+    return call
+
+
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
            w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
@@ -421,8 +468,11 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
             else:
                 force[i, 0], force[i, 1] = m * gx, m * gz
                 torque[i, 0] = 0.0
-        return _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                      nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, 0, n)
+        # rows from np.int64(0), not the literal 0: the chunks' call types its rows as int64,
+        # and one signature means one compiled pair loop
+        return law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                         nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status,
+                         np.int64(0), n)
     bounds = np.searchsorted(nb_start, np.linspace(0.0, float(nb_start[n]), nc + 1)).astype(np.int64)
     bounds[0], bounds[nc] = 0, n
     for c in range(1, nc):
@@ -433,8 +483,9 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
         tb = tbuf[c]
         fb[:, :] = 0.0
         tb[:, :] = 0.0
-        oks[c] = _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, fb, tb, nb_start, nb_j,
-                        hist_t, hist_r, hist_b, max_overlap_fraction, status, bounds[c], bounds[c + 1])
+        oks[c] = law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, fb, tb, nb_start,
+                           nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, bounds[c],
+                           bounds[c + 1])
     for i in prange(n):
         m = mass[i]
         for a in range(dim):
