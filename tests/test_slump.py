@@ -128,7 +128,7 @@ def test_result_object_has_the_documented_keys(small_runs):
 
 def test_the_cone_is_lifted_and_the_sample_spreads(small_runs):
     for res in small_runs.values():
-        # wider than the cone's base; N1 least (406 mm at seed 1): in the half-size cone its
+        # wider than the cone's base; N1 least (396 mm at seed 1): in the half-size cone its
         # yield stress stands against half the standard cone's head
         assert res["relative_spread"] > 1.5
         assert res["final_height_mm"] < res["filled_height_mm"]
@@ -165,7 +165,7 @@ def test_the_run_ends_when_the_flow_has_ceased(tmp_path):
 
 def test_lower_cs_spreads_further(small_runs):
     """N4 (Cs = 11 Pa) spreads further than N1 (37 Pa), and slumps more: with the calibrated
-    defaults (α = 30, η = 30 Pa·s) 496 against 406 mm at seed 1 (ratio 1.22; the film's
+    defaults (α = 30, η = 30 Pa·s) 487 against 396 mm at seed 1 (ratio 1.23; the film's
     viscosity, the same for every paste, narrows it from α = 50, η = 5's 391 / 282), so
     1.15× leaves a seed's scatter of room (ASTM C1611: 27 mm in ~450)."""
     assert small_runs[11]["spread_diameter_mm"] > 1.15 * small_runs[37]["spread_diameter_mm"]
@@ -302,7 +302,11 @@ def test_3d_slump_runs_to_the_end(tmp_path):
 #: (with the paste's pressure off, as when the spring-up was found: it is the contacts' own)
 SOFT_LAYERS = ("simulation.contact_law=two_phase_bingham", "paste.bond_alpha_0=1000",
                "paste.bond_alpha_1=3", "paste.yield_alpha=3", "paste.characteristic_stress_pa=11",
-               "paste.pressure_share=0")
+               "paste.pressure_share=0",
+               # the default step, not the small case's doubled one: at f = 0.2 this paste's
+               # top rises 13.3 mm above the brim (1.9 outer diameters) in the lift's first
+               # 0.05 s, at f = 0.1 9.7 mm (seed 1)
+               "simulation.time_step_safety=0.1")
 
 
 def test_the_brim_full_cone_is_at_the_brim_when_lifted_and_does_not_spring_up(tmp_path):
