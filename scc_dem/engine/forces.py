@@ -21,8 +21,7 @@ from numba.extending import overload
 
 from ..contact.bingham import bingham_interaction, bingham_rolling, bingham_tangential, paste_area
 from ..contact.dispatch import normal_interaction
-from ..contact.params import (LAW_BINGHAM, LAW_HOOKE, LAW_TAGS, LAW_TWO_PHASE, BinghamLaw,
-                              HookeLaw, TwoPhaseLaw)
+from ..contact.params import LAW_BINGHAM, LAW_HOOKE, LAW_TAGS, LAW_TWO_PHASE
 from ..walls import wall_distance
 
 # Float division by zero must not raise inside the hot loop (Numba's default Python error
@@ -556,9 +555,7 @@ def bingham_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, forc
 #: the force kernel of each law, by its ``LAW_*`` number
 FORCE_KERNELS = {LAW_HOOKE: hooke_forces, LAW_TWO_PHASE: two_phase_forces,
                  LAW_BINGHAM: bingham_forces}
-_KERNEL_OF_TAG = {HookeLaw: hooke_forces, TwoPhaseLaw: two_phase_forces,
-                  BinghamLaw: bingham_forces}
-assert set(_KERNEL_OF_TAG) == {type(t) for t in LAW_TAGS.values()}
+_KERNEL_OF_TAG = {type(LAW_TAGS[law]): kernel for law, kernel in FORCE_KERNELS.items()}
 
 
 def law_forces(law_tag, *args):
