@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,6 +61,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--bridged", type=float, default=0.15,
                     help="share of the pairs with a state for the transfer")
+    ap.add_argument("--threads", default="1",
+                    help="thread counts for the pair pass, e.g. 1,2 (T > 1: T chunks on T threads)")
     a = ap.parse_args(argv)
     run = read_run(a.run_file)
     frames = len(run["frame_times"])
@@ -106,10 +109,21 @@ def main(argv=None) -> int:
         for _ in range(3):
             F.compute_forces(*args)
         t_pair = best_of(lambda: F.compute_forces(*args), a.repeat, 50)
+        by_threads = []
+        for t in [int(x) for x in a.threads.split(",") if int(x) > 1]:
+            numba.set_num_threads(min(t, numba.config.NUMBA_NUM_THREADS))
+            targs = args[:-3] + (np.zeros((t, n, dim)), np.zeros((t, n, rdim)), args[-1])
+            for _ in range(3):
+                F.compute_forces(*targs)
+            by_threads.append((t, best_of(lambda: F.compute_forces(*targs), a.repeat, 50)))
+            numba.set_num_threads(1)
         print(f"frame {k}: N={n} M={m} ({m / n:.2f} per element), bridged {np.mean(pb > 0):.1%}: "
               f"build {t_build * 1e6:.0f} µs, transfer {t_tr * 1e6:.0f} µs, pair pass "
               f"{t_pair * 1e6:.0f} µs ({t_pair / m * 1e9:.1f} ns per listed pair); checksums "
               f"{int(j2.sum())} {float(out[0].sum()):.9e} {float(np.abs(force).sum()):.9e}")
+        for t, tp in by_threads:
+            print(f"frame {k}: pair pass at {t} threads ({t} chunks) {tp * 1e6:.0f} µs, "
+                  f"{t_pair / tp:.2f}× the serial pass")
     return 0
 
 
