@@ -1,5 +1,6 @@
 """The parallel pair pass (simulation threads > 1) against the serial one."""
 import numpy as np
+import pytest
 
 from scc_dem.contact import LAW_HOOKE, LAW_TWO_PHASE, hooke_params, two_phase_params
 from scc_dem.engine import Simulation, make_state
@@ -39,3 +40,40 @@ def test_parallel_pass_matches_serial_and_repeats_exactly():
         moved = np.abs(serial.position[:, 2] - (1e-3 + np.repeat(np.arange(12), 36) * 1.7e-3)).max()
         assert moved > 1e-3
         assert np.abs(par.position - serial.position).max() < 1e-9
+
+
+def test_importing_sccdem_keeps_numpys_blas_to_one_thread_unless_asked():
+    """An OpenBLAS pool busy-waits between calls; sccdem sets one BLAS thread before NumPy
+    loads (scc_dem/__init__.py), and leaves a value the user set alone."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import scc_dem, os, numpy as np; a = np.ones(200_000); "
+            "[np.dot(a, a) for _ in range(20)]; "
+            "print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == "1"
+    if os.path.isdir("/proc/self/task"):
+        assert int(out[1]) == 1, "an N-long dot started a BLAS thread"
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == "2"
+
+
+def test_the_energies_are_plain_sums():
+    """Kinetic and potential energy against their definitions (no BLAS in the sums)."""
+    rng = np.random.default_rng(3)
+    st = make_state(rng.random((50, 3)), 1e-3, 0.0, density=2500.0)
+    st.velocity[:] = rng.normal(size=(50, 3))
+    st.angular_velocity[:] = rng.normal(size=(50, 3))
+    ke = 0.5 * sum(st.mass[i] * st.velocity[i] @ st.velocity[i]
+                   + st.inertia[i] * st.angular_velocity[i] @ st.angular_velocity[i]
+                   for i in range(50))
+    assert st.kinetic_energy() == pytest.approx(ke, rel=1e-12)
+    g = np.array([0.0, 0.0, -9.81])
+    assert st.potential_energy(g) == pytest.approx(
+        sum(st.mass[i] * 9.81 * st.position[i, 2] for i in range(50)), rel=1e-12)

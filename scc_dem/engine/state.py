@@ -52,13 +52,16 @@ class State:
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy, J."""
-        kt = 0.5 * float(np.dot(self.mass, np.einsum("ij,ij->i", self.velocity, self.velocity)))
+        # sums, not np.dot: a BLAS dot may be threaded, and its order (round-off) would then
+        # depend on the machine; the rest watches compare this energy with thresholds
+        v2 = np.einsum("ij,ij->i", self.velocity, self.velocity)
         w2 = np.einsum("ij,ij->i", self.angular_velocity, self.angular_velocity)
-        return kt + 0.5 * float(np.dot(self.inertia, w2))
+        return 0.5 * float(np.sum(self.mass * v2)) + 0.5 * float(np.sum(self.inertia * w2))
 
     def potential_energy(self, gravity: np.ndarray) -> float:
         """Gravitational potential energy relative to height 0, J (gravity vector in m/s²)."""
-        return -float(np.dot(self.mass, self.position @ gravity))
+        height = np.einsum("ij,j->i", self.position, np.asarray(gravity, float))
+        return -float(np.sum(self.mass * height))
 
 
 def make_state(position, radius, layer=None, mass=None, density=None, velocity=None) -> State:

@@ -83,7 +83,7 @@ class DischargeMonitor(Operation):
         if not above.any():
             return False
         m = snap.mass[above]
-        descent = -float(np.dot(m, snap.velocity[above, -1])) / float(m.sum())
+        descent = -float(np.sum(m * snap.velocity[above, -1])) / float(m.sum())
         return descent >= self.draining_speed
 
     def start(self, sim) -> None:
