@@ -12,8 +12,8 @@ import os as _os
 # engine does no BLAS-sized linear algebra, but an N-long np.dot woke OpenBLAS's thread pool
 # and its threads busy-wait between calls: measured, each 3D slump process kept a second
 # thread at ~40 % of a core, so two runs side by side (one per core, as sweeps and studies
-# run them) ran on 1.2 cores each. One thread also keeps a sum's order, hence its round-off,
-# independent of the machine's core count.
+# run them) had four busy threads on two cores. One thread also keeps a sum's order, hence
+# its round-off, independent of the machine's core count.
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from ._numba_cache import configure as _configure_numba_cache

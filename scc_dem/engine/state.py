@@ -60,8 +60,8 @@ class State:
 
     def potential_energy(self, gravity: np.ndarray) -> float:
         """Gravitational potential energy relative to height 0, J (gravity vector in m/s²)."""
-        height = np.einsum("ij,j->i", self.position, np.asarray(gravity, float))
-        return -float(np.sum(self.mass * height))
+        g_dot_x = np.einsum("ij,j->i", self.position, np.asarray(gravity, float))
+        return -float(np.sum(self.mass * g_dot_x))
 
 
 def make_state(position, radius, layer=None, mass=None, density=None, velocity=None) -> State:
