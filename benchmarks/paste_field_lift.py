@@ -25,7 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from scc_dem.contact.params import rupture_distance  # noqa: E402
+from scc_dem.contact.params import two_phase_params  # noqa: E402
+from scc_dem.contact.two_phase import BRIDGE_INTACT, two_phase_elastic_area  # noqa: E402
 from scc_dem.output.reader import read_run  # noqa: E402
 from scc_dem.paste.pressure import PastePressure, element_forces  # noqa: E402
 from scc_dem.walls import Plane, WallSet  # noqa: E402
@@ -33,21 +34,14 @@ from scc_dem.walls import Plane, WallSet  # noqa: E402
 G = 9.81
 
 
-def plate_load(pos, rad, delta, cs, a0, a1, k_a):
+def plate_load(pos, rad, delta, cs, a0, a1):
     """The plate's load from the contacts at rest, N: the two-phase normal law against a wall
-    (R* = R_i, h = δ, A = πR_i²), the bridge taken intact up to its rupture distance."""
+    (``contact.two_phase``; R* = R_i, h = δ, A = πR_i², no dashpot), the bridge intact."""
+    p = two_phase_params(k_a=0.0, cs=cs, alpha0=a0, alpha1=a1)
     s_n = pos[:, -1] - rad
-    area = math.pi * rad ** 2
-    fb0, fb1 = a0 * cs * area, a1 * cs * area
-    f = np.zeros_like(s_n)
-    a = s_n < 0.0
-    f[a] = fb0[a] + k_a * (-s_n[a])
-    b = (s_n >= 0.0) & (s_n < delta)
-    f[b] = fb0[b] - (fb0[b] + fb1[b]) * s_n[b] / delta
-    s_rup = np.array([rupture_distance(delta, r, 1.0) for r in rad])
-    c = (s_n >= delta) & (s_n < s_rup)
-    f[c] = -fb1[c] * (s_rup[c] - s_n[c]) / (s_rup[c] - delta)
-    return float(f.sum())
+    return float(sum(two_phase_elastic_area.py_func(p, s, delta, r, math.pi * r * r,
+                                                    BRIDGE_INTACT)[0]
+                     for s, r in zip(s_n, rad)))
 
 
 def lift(path: Path, frame: int) -> None:
@@ -79,7 +73,7 @@ def lift(path: Path, frame: int) -> None:
           f"(exact field: {1 - beta:.3f})")
     cs = float(case["paste"]["characteristic_stress_pa"])
     cores = int((pos[:, 2] - rad < 0.0).sum())
-    load = plate_load(pos, rad, delta, cs, float(co["bond_alpha_0"]), float(co["bond_alpha_1"]), 0.0)
+    load = plate_load(pos, rad, delta, cs, float(co["bond_alpha_0"]), float(co["bond_alpha_1"]))
     print(f"  plate's load from the contacts at rest / weight {load / w:.3f}"
           + (f" (without the cores' k_A term of {cores} core contacts)" if cores else ""))
     r = np.hypot(pos[:, 0] - pos[:, 0].mean(), pos[:, 1] - pos[:, 1].mean())
