@@ -4,6 +4,7 @@
 
     .venv/bin/python benchmarks/cores_check.py alone
     .venv/bin/python benchmarks/cores_check.py A & .venv/bin/python benchmarks/cores_check.py B; wait
+    .venv/bin/python benchmarks/cores_check.py latency      # core-to-core latency (needs gcc)
 
 Three one-thread kernels, each for a few seconds: BLAS dgemm (saturates the FMA ports), a
 dependent floating-point chain (latency-bound) and a sum over an L2-resident array (loads).
@@ -48,8 +49,31 @@ def rate(fn, secs=4.0):
     return k / (time.perf_counter() - t0)
 
 
+def latency(repeats: int = 5) -> int:
+    """Compile and run core_latency.c (a cache line bounced between CPUs 0 and 1)."""
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    src = Path(__file__).with_name("core_latency.c")
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        print("no C compiler (gcc) on PATH: the latency check needs one", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "core_latency"
+        subprocess.run([cc, "-O2", "-pthread", str(src), "-o", str(exe)], check=True)
+        for _ in range(repeats):
+            print(subprocess.run([str(exe)], capture_output=True, text=True,
+                                 check=True).stdout.strip(), flush=True)
+    return 0
+
+
 def main() -> int:
     tag = sys.argv[1] if len(sys.argv) > 1 else ""
+    if tag == "latency":
+        return latency()
     a = np.random.rand(32768)
     m1, m2 = np.random.rand(400, 400), np.random.rand(400, 400)
     chain(10), sweep(a, 1), m1 @ m2                     # compile and warm up

@@ -40,18 +40,26 @@ from scc_dem.engine import simulation as S  # noqa: E402
 @njit(cache=True, error_model="numpy", fastmath=F.FAST, parallel=True)
 def _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf, tbuf):
-    # the law as a compile-time constant, as in forces' per-law kernels
+    # the law as a compile-time constant, as in forces' per-law kernels; the force pass
+    # without walls (timed apart below, serially: at threads > 1 the run's pass does each
+    # chunk's walls inside its chunk)
+    no_walls = (np.zeros(0, np.int64), np.zeros((0, 6)), np.zeros((0, 3)), np.zeros((0, 3)),
+                np.zeros(0, np.uint8), np.zeros(1, np.int64), np.zeros(0, np.int64),
+                np.zeros((pos.shape[0], 0, pos.shape[1])),
+                np.zeros((pos.shape[0], 0, omega.shape[1])),
+                np.zeros((pos.shape[0], 0), np.int8))
+    no_wall_force = np.zeros((0, 3))
     if law == LAW_HOOKE:
-        return F._pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
-                            force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                            fbuf, tbuf)
+        return F._force_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
+                            force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
+                            status, fbuf, tbuf, no_wall_force)
     elif law == LAW_BINGHAM:
-        return F._pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
-                            force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                            fbuf, tbuf)
-    return F._pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
-                        force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status,
-                        fbuf, tbuf)
+        return F._force_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
+                            force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
+                            status, fbuf, tbuf, no_wall_force)
+    return F._force_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
+                        force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
+                        status, fbuf, tbuf, no_wall_force)
 
 
 @njit(cache=True, error_model="numpy", fastmath=F.FAST)
@@ -60,15 +68,15 @@ def _walls_only(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
     if law == LAW_HOOKE:
         F._walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type,
                  w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, mof, status,
-                 w_force)
+                 w_force, 0, pos.shape[0])
     elif law == LAW_BINGHAM:
         F._walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type,
                  w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, mof, status,
-                 w_force)
+                 w_force, 0, pos.shape[0])
     else:
         F._walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                  w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, mof,
-                 status, w_force)
+                 status, w_force, 0, pos.shape[0])
 
 
 PHASES = ("integration", "neighbour build", "pair pass", "walls", "python overhead")
@@ -126,9 +134,9 @@ class Profile:
                 t2 = pc()
                 ph["neighbour build"] += t2 - t1
                 t1 = t2
-            ok = _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                             torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf,
-                             tbuf)
+            _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                        torque, nb_start, nb_j, hist_t, hist_r, hist_b, mof, status, fbuf, tbuf)
+            ok = status[0] == F.STATUS_OK
             t2 = pc()
             ph["pair pass"] += t2 - t1
             if ok:

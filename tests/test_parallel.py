@@ -77,3 +77,52 @@ def test_the_energies_are_plain_sums():
     g = np.array([0.0, 0.0, -9.81])
     assert st.potential_energy(g) == pytest.approx(
         sum(st.mass[i] * 9.81 * st.position[i, 2] for i in range(50)), rel=1e-12)
+
+
+def test_owned_chunks_give_the_serial_forces_for_any_chunk_count():
+    """The parallel force pass (chunks owning their rows, spills past a chunk's end, each
+    chunk's walls in its chunk) gives the serial pass's forces, torques, wall forces and
+    histories to round-off, for 2 and 3 chunks, on a packed column with walls and bridges."""
+    from scc_dem.contact import LAW_BINGHAM
+
+    rng = np.random.default_rng(3)
+    a, r = 1.7e-3, 0.7e-3
+    k, j, i = np.meshgrid(np.arange(10), np.arange(5), np.arange(5), indexing="ij")
+    pos = np.column_stack([(i.ravel() + 0.5) * a, (j.ravel() + 0.5) * a, 1e-3 + k.ravel() * a])
+    pos[:, :2] += rng.uniform(-5e-5, 5e-5, (len(pos), 2))
+    st = make_state(pos, r, 0.08e-3, density=2560.0)
+    walls = WallSet(3)
+    walls.add("floor", Plane((0, 0, 0), (0, 0, 1)))
+    walls.add("x0", Plane((0, 0, 0), (1, 0, 0))).add("x1", Plane((5 * a, 0, 0), (-1, 0, 0)))
+    walls.add("y0", Plane((0, 0, 0), (0, 1, 0))).add("y1", Plane((0, 5 * a, 0), (0, -1, 0)))
+    p = two_phase_params(k_a=2000.0, cs=200.0, alpha0=1.0, alpha1=1.0, alpha_yield=1.0,
+                         viscosity=1.0, mu_roll=0.1)
+    ts = choose_time_step(LAW_BINGHAM, p, st.radius, st.layer, st.mass, safety=0.1)
+    sim = Simulation(st, walls, LAW_BINGHAM, p, ts, gravity=(0, 0, -9.81))
+    sim.run(steps=6000)             # landed: bridges, wall contacts
+    assert np.count_nonzero(sim._hist_b) > 50 and np.count_nonzero(sim._hw_b) > 5
+    from scc_dem.engine.forces import chunk_bounds
+    rows = np.repeat(np.arange(len(pos)), np.diff(sim._nb_start))
+    bridged = sim._hist_b != 0
+    for chunks in (2, 3):       # some bridged pairs reach across a chunk's end: the spills
+        ends = chunk_bounds(sim._nb_start, chunks)[1:-1]
+        assert any(np.any(bridged & (rows < e) & (sim._nb_j >= e)) for e in ends)
+    names = ("_hist_t", "_hist_r", "_hist_b", "_hw_t", "_hw_r", "_hw_b")
+    saved = {n: getattr(sim, n).copy() for n in names}
+    got = {}
+    for chunks in (1, 2, 3):
+        for n in names:
+            getattr(sim, n)[...] = saved[n]
+        sim.threads, sim._fbuf = chunks, None
+        sim._forces()
+        got[chunks] = (st.force.copy(), st.torque.copy(), sim.wall_force.copy(),
+                       [getattr(sim, n).copy() for n in names])
+    f1, t1, w1, h1 = got[1]
+    assert np.abs(f1).max() > 0 and np.abs(t1).max() > 0 and np.abs(w1).max() > 0
+    for chunks in (2, 3):
+        f, t, w, h = got[chunks]
+        assert np.allclose(f, f1, rtol=0, atol=1e-12 * np.abs(f1).max())
+        assert np.allclose(t, t1, rtol=0, atol=1e-12 * np.abs(t1).max())
+        assert np.allclose(w, w1, rtol=0, atol=1e-12 * np.abs(w1).max())
+        for x, y in zip(h, h1):
+            assert np.allclose(x, y, rtol=0, atol=1e-12 * max(np.abs(y).max(), 1e-300))

@@ -187,9 +187,11 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "(docs/model.md §6b): finer resolves a thinner deposit's free surface, but below "
         "~1 a packed cell need not hold an element's centre", Check("≥ 0.5", lambda v: v >= 0.5)),
     Key("simulation", "threads", "int", 1, "",
-        "threads of the pair force pass; > 1 splits it into that many chunks run in parallel. "
-        "Results are reproducible for a given value (they differ from the serial ones by "
-        "round-off); 1 because sweeps run one process per core", AT_LEAST_ONE),
+        "threads of the step; > 1 splits the elements into that many chunks, each owned by "
+        "one thread in the force pass and the kicks (docs/engine.md). Results are "
+        "reproducible for a given value (they differ from the serial ones by round-off); 1 "
+        "because sweeps run one process per core and two threads pay 1.4–1.6× here, not yet "
+        "the 1.8× that would make them the default", AT_LEAST_ONE),
     Key("simulation", "hooke_normal_stiffness_n_m", "float", 2000.0, "N/m",
         "k_n of the Hooke law (the peer benchmark's 2000)", POSITIVE),
     Key("simulation", "hooke_friction", "float", 0.5, "", "μ of the Hooke law", NON_NEGATIVE),

@@ -101,9 +101,11 @@ def _rolling(dt, k, mu_r, r_star, fn, nx, ny, nz, wx, wy, wz, rx, ry, rz):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-           nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+           nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+           own_end, spill_f, spill_t):
     """The pairs of rows row0 … row1 − 1, adding into ``force``/``torque``; False when the
-    overlap guard tripped.
+    overlap guard tripped. A partner j ≥ ``own_end`` (a row another thread owns) gets its
+    share in ``spill_f``/``spill_t`` instead (the serial pass: own_end = N, never).
 
     Written out flat (no per-contact helper taking the history arrays): measured 1.4–1.8×
     faster than the same arithmetic behind an inlined helper, on the settle benchmark."""
@@ -212,13 +214,15 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             else:
                 force[i, 0] += fx
                 force[i, 1] += fz
+            fj = force if j < own_end else spill_f
+            tj = torque if j < own_end else spill_t
             if dim == 3:
-                force[j, 0] += -fx
-                force[j, 1] += -fy
-                force[j, 2] += -fz
+                fj[j, 0] += -fx
+                fj[j, 1] += -fy
+                fj[j, 2] += -fz
             else:
-                force[j, 0] += -fx
-                force[j, 1] += -fz
+                fj[j, 0] += -fx
+                fj[j, 1] += -fz
             # torque of F_t: −l (n × F_t) on both
             cx, cy, cz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
             if dim == 3:
@@ -228,11 +232,11 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
             else:
                 torque[i, 0] += -li * cy
             if dim == 3:
-                torque[j, 0] += -lj * cx
-                torque[j, 1] += -lj * cy
-                torque[j, 2] += -lj * cz
+                tj[j, 0] += -lj * cx
+                tj[j, 1] += -lj * cy
+                tj[j, 2] += -lj * cz
             else:
-                torque[j, 0] += -lj * cy
+                tj[j, 0] += -lj * cy
             if mu_r > 0.0:
                 if dim == 3:
                     rx, ry, rz = hist_r[k, 0], hist_r[k, 1], hist_r[k, 2]
@@ -258,11 +262,11 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                 else:
                     torque[i, 0] += my
                 if dim == 3:
-                    torque[j, 0] += -mx
-                    torque[j, 1] += -my
-                    torque[j, 2] += -mz
+                    tj[j, 0] += -mx
+                    tj[j, 1] += -my
+                    tj[j, 2] += -mz
                 else:
-                    torque[j, 0] += -my
+                    tj[j, 0] += -my
     return True
 
 
@@ -272,24 +276,29 @@ def _pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def hooke_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+                nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+                own_end, spill_f, spill_t):
     return _pairs(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+                  own_end, spill_f, spill_t)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def two_phase_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                     nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0,
-                    row1):
+                    row1, own_end, spill_f, spill_t):
     return _pairs(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+                  own_end, spill_f, spill_t)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def bingham_pairs(p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1):
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+                  own_end, spill_f, spill_t):
     return _pairs(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1)
+                  nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, row0, row1,
+                  own_end, spill_f, spill_t)
 
 
 _PAIRS_OF_LAW = {LAW_HOOKE: hooke_pairs, LAW_TWO_PHASE: two_phase_pairs,
@@ -316,8 +325,9 @@ def _law_pairs_for_constant(law, *args):
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
            w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-           max_overlap_fraction, status, w_force):
-    """Every active wall against its candidate elements (``w_idx[w_start[w]:w_start[w+1]]``,
+           max_overlap_fraction, status, w_force, lo, hi):
+    """Every active wall against its candidate elements among rows lo … hi − 1
+    (``w_idx[w_start[w]:w_start[w+1]]``,
     those within reach at the last build: ``neighbors.build_wall_candidates``): the wall is a
     grain of infinite radius and mass (R* = R_i, h = δ_i, m* = m_i); its velocity enters the
     relative velocity. ``w_force`` (W, 3) N receives the force each wall exerts on the
@@ -337,6 +347,8 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
         ox, oy, oz = w_offset[w, 0], w_offset[w, 1], w_offset[w, 2]
         for q in range(w_start[w], w_start[w + 1]):
             i = w_idx[q]
+            if i < lo or i >= hi:       # another thread's row (the parallel pass)
+                continue
             if dim == 3:
                 xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
             else:
@@ -449,12 +461,91 @@ def _walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                     torque[i, 0] += my
 
 
+# The wall loop compiled once per law too, called from the force pass's serial path and from
+# each parallel chunk.
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def hooke_walls(
+        p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+        w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+        w_force, lo, hi):
+    _walls(LAW_HOOKE,
+           p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+           w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+           w_force, lo, hi)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def two_phase_walls(
+        p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+        w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+        w_force, lo, hi):
+    _walls(LAW_TWO_PHASE,
+           p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+           w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+           w_force, lo, hi)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def bingham_walls(
+        p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+        w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+        w_force, lo, hi):
+    _walls(LAW_BINGHAM,
+           p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom, w_offset,
+           w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b, max_overlap_fraction, status,
+           w_force, lo, hi)
+
+
+@njit(cache=True, inline="always")
+def law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom,
+              w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+              max_overlap_fraction, status, w_force, lo, hi):
+    """The wall loop of ``law`` (a constant where this is inlined: the other branches go)."""
+    if law == LAW_HOOKE:
+        hooke_walls(p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom,
+                    w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                    max_overlap_fraction, status, w_force, lo, hi)
+    elif law == LAW_TWO_PHASE:
+        two_phase_walls(p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type,
+                        w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                        max_overlap_fraction, status, w_force, lo, hi)
+    else:
+        bingham_walls(p, dt, pos, vel, omega, radius, layer, mass, force, torque, w_type, w_geom,
+                      w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
+                      max_overlap_fraction, status, w_force, lo, hi)
+
+
+@njit(cache=True, inline="always")
+def chunk_bounds(nb_start, nc):
+    """Rows of the C = ``nc`` chunks of the parallel pass, balanced by listed pairs: chunk c
+    owns rows bounds[c] … bounds[c + 1] − 1 in the pair pass and in the kicks
+    (``integrate.kick_drift_chunks``), so a thread mostly reads what it wrote."""
+    n = nb_start.shape[0] - 1
+    cuts = np.linspace(0.0, float(nb_start[n]), nc + 1)
+    bounds = np.searchsorted(nb_start, cuts).astype(np.int64)
+    bounds[0], bounds[nc] = 0, n
+    for c in range(1, nc):
+        bounds[c] = min(max(bounds[c], bounds[c - 1]), n)
+    return bounds
+
+
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
-def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
-               nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, fbuf, tbuf):
-    """Gravity and every pair into force/torque; serial, or in C = fbuf.shape[0] > 1 chunks of
-    rows (balanced by pair count) run in parallel, each adding into its own buffer, then
-    summed in chunk order — so results depend on C, never on thread scheduling."""
+def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+                nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
+                fbuf, tbuf, w_force):
+    """Gravity, every pair and every wall into force/torque; serial, or in C = fbuf.shape[0] > 1
+    chunks of rows (balanced by pair count) run in parallel. A chunk owns its rows: it sets
+    their gravity, adds its pairs and its rows' walls into them directly (each element's wall
+    history is its own; each chunk reports its walls' forces apart, summed in chunk order);
+    a pair reaching a later chunk's row j
+    (the half list has j > i) adds j's share into the chunk's buffer ``fbuf[c]``, of which
+    only the rows past the chunk's end that its pairs reach are zeroed and, after the parallel
+    region, added in chunk order — so results depend on C, never on thread scheduling, and
+    no thread zeroes or reads a full-length buffer (issue 10; docs/performance.md)."""
+    # the walls' arrays come as one tuple: a call with more than 30 arguments compiles to a
+    # *args call (CPython's stack guideline), which Numba cannot inline
+    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b = walls
     n, dim = pos.shape
     rdim = omega.shape[1]
     nc = fbuf.shape[0]
@@ -469,42 +560,60 @@ def _pair_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, for
                 torque[i, 0] = 0.0
         # rows from np.int64(0), not the literal 0: the chunks' call types its rows as int64,
         # and one signature means one compiled pair loop
-        return law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-                         nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status,
-                         np.int64(0), n)
-    bounds = np.searchsorted(nb_start, np.linspace(0.0, float(nb_start[n]), nc + 1)).astype(np.int64)
-    bounds[0], bounds[nc] = 0, n
-    for c in range(1, nc):
-        bounds[c] = min(max(bounds[c], bounds[c - 1]), n)
+        if law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                     nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status,
+                     np.int64(0), n, n, force, torque):
+            law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                      w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r,
+                      hw_b, max_overlap_fraction, status, w_force, 0, n)
+        return
+    bounds = chunk_bounds(nb_start, nc)
+    reach = bounds[1:].copy()          # per chunk: one past the last row its pairs reach
+    nw = w_type.shape[0]
+    wf = np.zeros((nc, nw, 3))
     oks = np.ones(nc, np.bool_)
     for c in prange(nc):
+        lo, hi = bounds[c], bounds[c + 1]
+        for i in range(lo, hi):
+            m = mass[i]
+            if dim == 3:
+                force[i, 0], force[i, 1], force[i, 2] = m * gx, m * gy, m * gz
+            else:
+                force[i, 0], force[i, 1] = m * gx, m * gz
+            for a in range(rdim):
+                torque[i, a] = 0.0
+        top = hi
+        for k in range(nb_start[lo], nb_start[hi]):
+            if nb_j[k] >= top:
+                top = nb_j[k] + 1
+        reach[c] = top
         fb = fbuf[c]
         tb = tbuf[c]
-        fb[:, :] = 0.0
-        tb[:, :] = 0.0
-        oks[c] = law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, fb, tb, nb_start,
-                           nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status, bounds[c],
-                           bounds[c + 1])
-    for i in prange(n):
-        m = mass[i]
-        for a in range(dim):
-            acc = 0.0
-            for c in range(nc):
-                acc += fbuf[c, i, a]
-            force[i, a] = acc
-        if dim == 3:
-            force[i, 0] += m * gx
-            force[i, 1] += m * gy
-            force[i, 2] += m * gz
-        else:
-            force[i, 0] += m * gx
-            force[i, 1] += m * gz
-        for a in range(rdim):
-            acc = 0.0
-            for c in range(nc):
-                acc += tbuf[c, i, a]
-            torque[i, a] = acc
-    return oks.all()
+        for i in range(hi, top):
+            for a in range(dim):
+                fb[i, a] = 0.0
+            for a in range(rdim):
+                tb[i, a] = 0.0
+        oks[c] = law_pairs(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                           nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction, status,
+                           lo, hi, hi, fb, tb)
+        if oks[c]:
+            law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
+                      w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r,
+                      hw_b, max_overlap_fraction, status, wf[c], lo, hi)
+    for c in range(nc):
+        for i in range(bounds[c + 1], reach[c]):
+            for a in range(dim):
+                force[i, a] += fbuf[c, i, a]
+            for a in range(rdim):
+                torque[i, a] += tbuf[c, i, a]
+    if oks.all():
+        for w in range(nw):
+            for a in range(3):
+                acc = 0.0
+                for c in range(nc):
+                    acc += wf[c, w, a]
+                w_force[w, a] = acc
 
 
 # One compiled kernel per law, each with its law as a compile-time constant: the compiler
@@ -518,12 +627,10 @@ def hooke_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                  nb_start, nb_j, hist_t, hist_r, hist_b,
                  w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
                  max_overlap_fraction, status, fbuf, tbuf, w_force):
-    if _pair_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
-                  status, fbuf, tbuf):
-        _walls(LAW_HOOKE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-               max_overlap_fraction, status, w_force)
+    walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
+    _force_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+                nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
+                fbuf, tbuf, w_force)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
@@ -531,12 +638,10 @@ def two_phase_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
                      nb_start, nb_j, hist_t, hist_r, hist_b,
                      w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
                      max_overlap_fraction, status, fbuf, tbuf, w_force):
-    if _pair_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
-                  status, fbuf, tbuf):
-        _walls(LAW_TWO_PHASE, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-               max_overlap_fraction, status, w_force)
+    walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
+    _force_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
+                torque, nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
+                fbuf, tbuf, w_force)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
@@ -544,12 +649,10 @@ def bingham_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, forc
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
                    max_overlap_fraction, status, fbuf, tbuf, w_force):
-    if _pair_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
-                  torque, nb_start, nb_j, hist_t, hist_r, hist_b, max_overlap_fraction,
-                  status, fbuf, tbuf):
-        _walls(LAW_BINGHAM, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
-               w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-               max_overlap_fraction, status, w_force)
+    walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
+    _force_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
+                nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
+                fbuf, tbuf, w_force)
 
 
 #: the force kernel of each law, by its ``LAW_*`` number

@@ -16,17 +16,17 @@ velocities in step with positions.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .forces import STATUS_NONFINITE, STATUS_OK, law_forces
+from .forces import STATUS_NONFINITE, STATUS_OK, chunk_bounds, law_forces
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history, walls_moved
 
 
-@njit(cache=True)
-def half_kick(vel, omega, force, torque, mass, inertia, half_dt):
-    n, dim = vel.shape
+@njit(cache=True, inline="always")
+def _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, lo, hi):
+    dim = vel.shape[1]
     rdim = omega.shape[1]
-    for i in range(n):
+    for i in range(lo, hi):
         a = half_dt / mass[i]
         for c in range(dim):
             vel[i, c] += a * force[i, c]
@@ -36,16 +36,18 @@ def half_kick(vel, omega, force, torque, mass, inertia, half_dt):
 
 
 @njit(cache=True)
-def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_at_build, half_skin):
-    """Kick by ``kick_dt`` then drift by ``dt``, in one pass over the arrays (steps 1 and 2;
-    inside a chunk the previous step's closing half kick is folded in: kick_dt = dt). Returns
-    True when some element has now moved more than half the skin since the last build, or is
-    not finite (the neighbour criterion of ``neighbors.needs_rebuild``, in the same pass)."""
-    n, dim = vel.shape
+def half_kick(vel, omega, force, torque, mass, inertia, half_dt):
+    _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, 0, vel.shape[0])
+
+
+@njit(cache=True, inline="always")
+def _kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_at_build,
+                     half_skin, lo, hi):
+    dim = vel.shape[1]
     rdim = omega.shape[1]
     lim = half_skin * half_skin
     moved = False
-    for i in range(n):
+    for i in range(lo, hi):
         a = kick_dt / mass[i]
         d2 = 0.0
         for c in range(dim):
@@ -61,6 +63,40 @@ def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_a
         for c in range(rdim):
             omega[i, c] += b * torque[i, c]
     return moved
+
+
+@njit(cache=True)
+def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_at_build, half_skin):
+    """Kick by ``kick_dt`` then drift by ``dt``, in one pass over the arrays (steps 1 and 2;
+    inside a chunk the previous step's closing half kick is folded in: kick_dt = dt). Returns
+    True when some element has now moved more than half the skin since the last build, or is
+    not finite (the neighbour criterion of ``neighbors.needs_rebuild``, in the same pass)."""
+    return _kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
+                            pos_at_build, half_skin, 0, vel.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def kick_drift_chunks(nc, nb_start, pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
+                      pos_at_build, half_skin):
+    """``kick_drift`` with the rows split into the pair pass's ``nc`` chunks
+    (``forces.chunk_bounds``), one per thread: each thread kicks and drifts the rows whose
+    forces it summed, so the two cores exchange only the rows at the chunks' edges (a cache
+    line between this machine's two cores costs ~250 ns one way; docs/performance.md)."""
+    bounds = chunk_bounds(nb_start, nc)
+    moved = np.zeros(nc, np.bool_)
+    for c in prange(nc):
+        moved[c] = _kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
+                                    pos_at_build, half_skin, bounds[c], bounds[c + 1])
+    return moved.any()
+
+
+@njit(cache=True, parallel=True)
+def half_kick_chunks(nc, nb_start, vel, omega, force, torque, mass, inertia, half_dt):
+    """``half_kick`` over the pair pass's chunks (``kick_drift_chunks``)."""
+    bounds = chunk_bounds(nb_start, nc)
+    for c in prange(nc):
+        _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, bounds[c],
+                        bounds[c + 1])
 
 
 @njit(cache=True)
@@ -96,10 +132,16 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
     accumulates them × dt, so a monitor reads a wall's mean force over any interval."""
     rebuilds = 0
     half = 0.5 * dt
+    nc = fbuf.shape[0]      # > 1: the threads' chunks own their rows in the kicks too
     for s in range(n_steps):
         # the closing half kick of step s−1 and the opening one of step s, as one kick
-        moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
-                           half if s == 0 else dt, dt, pos_at_build, half_skin)
+        if nc > 1:
+            moved = kick_drift_chunks(nc, nb_start, pos, vel, omega, force, torque, mass,
+                                      inertia, half if s == 0 else dt, dt, pos_at_build,
+                                      half_skin)
+        else:
+            moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
+                               half if s == 0 else dt, dt, pos_at_build, half_skin)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_offset[w, c] += dt * w_vel[w, c]
@@ -126,5 +168,8 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
         if status[0] != STATUS_OK:
             return s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
     # closing half kick of the last step: velocities are in step with positions again
-    half_kick(vel, omega, force, torque, mass, inertia, half)
+    if nc > 1:
+        half_kick_chunks(nc, nb_start, vel, omega, force, torque, mass, inertia, half)
+    else:
+        half_kick(vel, omega, force, torque, mass, inertia, half)
     return n_steps, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
