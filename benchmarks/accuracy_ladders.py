@@ -51,8 +51,15 @@ LADDERS = {
                            ["simulation.coarse_grain=12"], 3, None,
                            "3D N3 slump at s = 12, grain stiffness through the target core "
                            "overlap (default 0.01: the stiffer, the smaller the step)"),
-    "slump_2d_cg": ("cases/slump_N3.toml", ["simulation.coarse_grain=4,2,1"], [], 3, None,
-                    "2D N3 slump, grain coarsening s (the case's default s = 1, real grains)"),
+    # s = 1, the 2D case's real grains, is out of reach at the yield-stress defaults: an
+    # s = 4 run takes 2.2–2.4 M steps (15–16 s simulated: fill, lift, flow until it ceased)
+    # over ~1 090 discs, 10 min on one core; s = 1 is 16× the discs at a quarter of the
+    # step, ≈ 64× that, 11 h (docs/accuracy.md) — so, as the V-funnel's, this ladder
+    # coarsens upwards and extrapolates
+    "slump_2d_cg": ("cases/slump_N3.toml", ["simulation.coarse_grain=8,6,4"], [], 3,
+                    "simulation.coarse_grain",
+                    "2D N3 slump, grain coarsening s (the case's default s = 1, real grains: "
+                    "out of reach at the yield-stress defaults), extrapolated to s = 1"),
     "vfunnel_2d_cg": ("cases/vfunnel_N3.toml", ["simulation.coarse_grain=8,6,4"], [], 3,
                       "simulation.coarse_grain",
                       "2D N3 V-funnel, grain coarsening s (the case's default s = 4), "
