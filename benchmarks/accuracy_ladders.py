@@ -58,8 +58,9 @@ LADDERS = {
     # coarsens upwards and extrapolates
     "slump_2d_cg": ("cases/slump_N3.toml", ["simulation.coarse_grain=8,6,4"], [], 3,
                     "simulation.coarse_grain",
-                    "2D N3 slump, grain coarsening s (the case's default s = 1, real grains: "
-                    "out of reach at the yield-stress defaults), extrapolated to s = 1"),
+                    "2D N3 slump, grain coarsening s (the case's default s = 4, from this "
+                    "ladder; real grains, s = 1, are out of reach at the yield-stress "
+                    "defaults), extrapolated to s = 1"),
     "vfunnel_2d_cg": ("cases/vfunnel_N3.toml", ["simulation.coarse_grain=8,6,4"], [], 3,
                       "simulation.coarse_grain",
                       "2D N3 V-funnel, grain coarsening s (the case's default s = 4), "

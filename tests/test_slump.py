@@ -58,7 +58,7 @@ def case_with(*sets, path=SMALL):
 
 def test_abrams_cone_volume_and_section():
     c3 = case_with("simulation.dimension=3", path=ROOT / "cases" / "slump_N3_3d.toml")
-    c2 = case_with(path=ROOT / "cases" / "slump_N3.toml")
+    c2 = case_with("simulation.coarse_grain=1", path=ROOT / "cases" / "slump_N3.toml")
     assert slump_geometry.ConeGeometry(c3).measure == pytest.approx(5.498e-3, rel=1e-3)   # 5.50 L
     assert slump_geometry.ConeGeometry(c2).measure == pytest.approx(0.045)                # 200/100 × 300 mm
     # 2D at real size: ΣN·t·A elements, about 12 000 (the lead's estimate)
@@ -87,7 +87,7 @@ def test_fill_puts_the_mix_count_inside_cone_and_hopper_without_contact(name, di
 
 
 def test_hopper_only_when_the_cone_cannot_hold_the_lattice():
-    c2 = case_with(path=ROOT / "cases" / "slump_N3.toml")      # real size 2D: fits
+    c2 = case_with("simulation.coarse_grain=1", path=ROOT / "cases" / "slump_N3.toml")  # real size 2D: fits
     g2 = slump_geometry.ConeGeometry(c2)
     *_, top = slump_geometry.fill(c2, g2, np.random.default_rng(1))
     assert top == g2.height and "hopper" not in g2.walls(top).names
