@@ -2,7 +2,7 @@
 """Benchmark 'scene': the two-phase slump (the runs users wait for) beside the settle scene,
 in one run, so the ratio of their rates is measured under the same load.
 
-Runs cases/slump_N3.toml (2D, real grain size) and cases/slump_N3_3d.toml (3D, coarse grain 6)
+Runs cases/slump_N3.toml (2D, at real grain size: coarse_grain = 1) and cases/slump_N3_3d.toml (3D, coarse grain 6)
 shortened (``--fill``, ``--lift``, ``--flow`` seconds: the pour, the lift and the flow all
 happen, briefly; no strike-off, whose settling runs until the fill is at rest), then the settle scene (``--settle-steps``), each at every ``--threads``.
 One untimed warm-up per thread count loads the kernels. Prints per run: elements, steps,
@@ -25,7 +25,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-SCENES = {"slump 2D (N3, real size)": "slump_N3.toml", "slump 3D (N3, coarse grain 6)": "slump_N3_3d.toml"}
+# (case, overrides): the 2D case runs at s = 4 since 2026-12-18; the benchmark keeps real size,
+# whose time step the real-grain 3D estimate below uses
+SCENES = {"slump 2D (N3, real size)": ("slump_N3.toml", ["simulation.coarse_grain=1"]),
+          "slump 3D (N3, coarse grain 6)": ("slump_N3_3d.toml", [])}
 
 
 def run_case(name: str, overrides: list[str], out: Path) -> dict:
@@ -59,10 +62,10 @@ def main(argv=None) -> int:
         for t in threads:
             th = [f"simulation.threads={t}"]
             run_case("bench_settle.toml", th + ["test.steps=20", "output.name=warm"], out)
-            for label, name in SCENES.items():
+            for label, (name, fixed) in SCENES.items():
                 if (3 if "3D" in label else 2) not in dims:
                     continue
-                r = run_case(name, th + short, out)
+                r = run_case(name, th + fixed + short, out)
                 rows.append({"scene": label, "threads": t, "r": r})
                 print(f"# {label}, {t} thread(s): {r['particle_steps_per_s']:.3e}",
                       file=sys.stderr, flush=True)

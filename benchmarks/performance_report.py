@@ -25,7 +25,8 @@ PY = sys.executable
 
 PROFILES = [
     ("cases/bench_settle.toml", ["test.steps=20000"]),
-    ("cases/slump_N3.toml", ["test.strike_off=false", "test.fill_settle_time_s=0.1", "test.lift_time_s=0.1",
+    ("cases/slump_N3.toml", ["simulation.coarse_grain=1",     # real size, as profiled before
+                             "test.strike_off=false", "test.fill_settle_time_s=0.1", "test.lift_time_s=0.1",
                              "test.max_time_s=0.05", "output.frame_interval_s=0.05"]),
     ("cases/slump_N3_3d.toml", ["test.strike_off=false", "test.fill_settle_time_s=0.05", "test.lift_time_s=0.05",
                                 "test.max_time_s=0.05", "output.frame_interval_s=0.05"]),
