@@ -4,7 +4,7 @@ its time split into set-up, the compiled chunks, observers (writers, monitors, s
 actions), guards; and, inside the chunks, neighbour build, pair pass, walls and integration.
 
     .venv/bin/python benchmarks/profile_step.py cases/bench_settle.toml --set test.steps=4000
-    .venv/bin/python benchmarks/profile_step.py cases/slump_N3.toml --set test.strike_off=false \\
+    .venv/bin/python benchmarks/profile_step.py cases/slump_N3.toml --set simulation.coarse_grain=1 --set test.strike_off=false \\
         --set test.fill_settle_time_s=0.05 --set test.lift_time_s=0.1 --set test.max_time_s=0.05
 
 How: ``Simulation.run``'s compiled ``advance`` is wrapped; every ``--sample``-th chunk runs
