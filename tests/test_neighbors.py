@@ -233,3 +233,44 @@ def test_verlet_list_run_equals_all_pairs_run(dim):
     # most grains collided: their velocity is not the free-flight one
     free = vel + np.r_[np.zeros(dim - 1), -9.81] * t
     assert np.mean(np.linalg.norm(a.velocity - free, axis=1) > 0.02) > 0.5
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("reach", [0.1e-3, 6e-3])
+def test_threaded_builds_give_the_serial_arrays_for_any_chunk_count(dim, reach):
+    """The builds a run with threads > 1 uses (``*_chunks``) return exactly the serial
+    arrays — the same pairs in the same order in every row, the same history, the same wall
+    candidates — for 1, 2, 3 and 7 chunks: the thread count never changes the lists (a reach
+    of 6 mm overflows the scan's buffer, so the rescan at the size found is covered too)."""
+    from scc_dem.engine.neighbors import (build_neighbor_list_chunks, build_wall_candidates,
+                                          build_wall_candidates_chunks, transfer_history_chunks)
+    from scc_dem.walls import Segment
+    n = 500
+    pos, radius = cloud(dim, n, 0.03 if dim == 2 else 0.012, seed=31 + dim)
+    cell = 2 * radius.max() + reach
+    ref_start, ref_j = build_neighbor_list(pos, radius, reach, cell)
+    # history on a list built from other positions, so that pairs come and go
+    moved = pos + np.random.default_rng(2).normal(0.0, 4e-4, pos.shape)
+    old_start, old_j = build_neighbor_list(moved, radius, reach, cell)
+    rdim = 3 if dim == 3 else 1
+    m = len(old_j)
+    old_t = np.arange(m * dim, dtype=float).reshape(m, dim) + 1.0
+    old_r = -np.arange(m * rdim, dtype=float).reshape(m, rdim) - 1.0
+    old_b = (np.arange(m) % 3).astype(np.int8)
+    ref_hist = transfer_history(old_start, old_j, old_t, old_r, old_b, ref_start, ref_j)
+    if dim == 3:
+        ws = WallSet(3).add("floor", Plane((0, 0, 0), (0, 0, 1))).add("side", Plane((0.012, 0, 0), (-1, 0, 0)))
+    else:
+        ws = WallSet(2).add("floor", Plane((0, 0), (0, 1))).add("slope", Segment((0, 0.005), (0.03, 0.015)))
+    ref_w = build_wall_candidates(pos, radius, 1e-3, ws.type, ws.geom, ws.offset, ws.active)
+    assert len(ref_w[1]) > 0 and np.any(ref_hist[2] != 0)
+    for nc in (1, 2, 3, 7):
+        start, nb_j = build_neighbor_list_chunks(pos, radius, reach, cell, nc)
+        assert np.array_equal(start, ref_start) and np.array_equal(nb_j, ref_j)
+        hist = transfer_history_chunks(old_start, old_j, old_t, old_r, old_b, start, nb_j, nc)
+        for got, want in zip(hist, ref_hist):
+            assert np.array_equal(got, want)
+        w = build_wall_candidates_chunks(pos, radius, 1e-3, ws.type, ws.geom, ws.offset,
+                                         ws.active, nc)
+        assert np.array_equal(w[0], ref_w[0]) and np.array_equal(w[1], ref_w[1])
+    check_list(pos, radius, reach, ref_start, ref_j)

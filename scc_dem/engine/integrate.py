@@ -4,7 +4,8 @@ One step, in order (as LAMMPS fix nve/sphere, so the dashpot sees the half-kicke
   1. half kick   v += ½dt·F/m,  ω += ½dt·τ/I
   2. drift       x += dt·v;  walls move by dt·(their velocity)   (1 and 2 in one pass)
   3. neighbours  rebuild the pair list (carrying pair history over) and the walls' candidate
-                 elements when some element or wall moved > skin/2
+                 elements when some element or wall moved > skin/2 (with threads, the builds
+                 split over them: ``neighbors.*_chunks``, the same lists to the element)
   4. forces      gravity + pairs + walls (``forces.compute_forces``)
   5. half kick   v += ½dt·F/m,  ω += ½dt·τ/I
 Python calls ``advance`` for a chunk of steps between events (writers, schedule, guards), so the
@@ -19,7 +20,9 @@ import numpy as np
 from numba import njit, prange
 
 from .forces import STATUS_NONFINITE, STATUS_OK, chunk_bounds, law_forces
-from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history, walls_moved
+from .neighbors import (build_neighbor_list, build_neighbor_list_chunks, build_wall_candidates,
+                        build_wall_candidates_chunks, transfer_history, transfer_history_chunks,
+                        walls_moved)
 
 
 @njit(cache=True, inline="always")
@@ -76,24 +79,26 @@ def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_a
 
 
 @njit(cache=True, parallel=True)
-def kick_drift_chunks(nc, nb_start, pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
+def kick_drift_chunks(bounds, pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
                       pos_at_build, half_skin):
-    """``kick_drift`` with the rows split into the pair pass's ``nc`` chunks
-    (``forces.chunk_bounds``), one per thread: each thread kicks and drifts the rows whose
-    forces it summed, so the two cores exchange only the rows at the chunks' edges (a cache
-    line between this machine's two cores costs ~250 ns one way; docs/performance.md)."""
-    bounds = chunk_bounds(nb_start, nc)
-    moved = np.zeros(nc, np.bool_)
+    """``kick_drift`` with the rows split into the pair pass's chunks (``bounds``, from
+    ``forces.chunk_bounds``: chunk c owns rows bounds[c] … bounds[c + 1] − 1), one per
+    thread: each thread kicks and drifts the rows whose forces it summed, so the two cores
+    exchange only the rows at the chunks' edges (a cache line between this machine's two
+    cores costs ~250 ns one way; docs/performance.md). The chunks' "moved" flags are summed
+    as a reduction (each thread its own copy), not written side by side into one array."""
+    nc = bounds.shape[0] - 1
+    moved = 0
     for c in prange(nc):
-        moved[c] = _kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
-                                    pos_at_build, half_skin, bounds[c], bounds[c + 1])
-    return moved.any()
+        moved += int(_kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
+                                      pos_at_build, half_skin, bounds[c], bounds[c + 1]))
+    return moved > 0
 
 
 @njit(cache=True, parallel=True)
-def half_kick_chunks(nc, nb_start, vel, omega, force, torque, mass, inertia, half_dt):
+def half_kick_chunks(bounds, vel, omega, force, torque, mass, inertia, half_dt):
     """``half_kick`` over the pair pass's chunks (``kick_drift_chunks``)."""
-    bounds = chunk_bounds(nb_start, nc)
+    nc = bounds.shape[0] - 1
     for c in prange(nc):
         _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, bounds[c],
                         bounds[c + 1])
@@ -133,12 +138,13 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
     rebuilds = 0
     half = 0.5 * dt
     nc = fbuf.shape[0]      # > 1: the threads' chunks own their rows in the kicks too
+    # the chunks' rows, set again at each rebuild (they follow the pair count)
+    bounds = chunk_bounds(nb_start, nc) if nc > 1 else np.zeros(2, np.int64)
     for s in range(n_steps):
         # the closing half kick of step s−1 and the opening one of step s, as one kick
         if nc > 1:
-            moved = kick_drift_chunks(nc, nb_start, pos, vel, omega, force, torque, mass,
-                                      inertia, half if s == 0 else dt, dt, pos_at_build,
-                                      half_skin)
+            moved = kick_drift_chunks(bounds, pos, vel, omega, force, torque, mass, inertia,
+                                      half if s == 0 else dt, dt, pos_at_build, half_skin)
         else:
             moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
                                half if s == 0 else dt, dt, pos_at_build, half_skin)
@@ -149,12 +155,23 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
             if not all_finite(pos):
                 status[0] = STATUS_NONFINITE
                 return s, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
-            new_start, new_j = build_neighbor_list(pos, radius, reach, cell_size)
-            hist_t, hist_r, hist_b = transfer_history(nb_start, nb_j, hist_t, hist_r, hist_b,
-                                                      new_start, new_j)
+            # the lists are the same arrays whichever builds run (neighbors: the chunked
+            # builds give the serial result); with threads they are built in parallel
+            if nc > 1:
+                new_start, new_j = build_neighbor_list_chunks(pos, radius, reach, cell_size, nc)
+                hist_t, hist_r, hist_b = transfer_history_chunks(nb_start, nb_j, hist_t, hist_r,
+                                                                 hist_b, new_start, new_j, nc)
+                w_start, w_idx = build_wall_candidates_chunks(pos, radius, reach, w_type, w_geom,
+                                                              w_offset, w_active, nc)
+            else:
+                new_start, new_j = build_neighbor_list(pos, radius, reach, cell_size)
+                hist_t, hist_r, hist_b = transfer_history(nb_start, nb_j, hist_t, hist_r, hist_b,
+                                                          new_start, new_j)
+                w_start, w_idx = build_wall_candidates(pos, radius, reach, w_type, w_geom,
+                                                       w_offset, w_active)
             nb_start, nb_j = new_start, new_j
-            w_start, w_idx = build_wall_candidates(pos, radius, reach, w_type, w_geom, w_offset,
-                                                   w_active)
+            if nc > 1:
+                bounds = chunk_bounds(nb_start, nc)
             pos_at_build[:, :] = pos
             w_offset_at_build[:, :] = w_offset
             rebuilds += 1
@@ -169,7 +186,7 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
             return s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
     # closing half kick of the last step: velocities are in step with positions again
     if nc > 1:
-        half_kick_chunks(nc, nb_start, vel, omega, force, torque, mass, inertia, half)
+        half_kick_chunks(bounds, vel, omega, force, torque, mass, inertia, half)
     else:
         half_kick(vel, omega, force, torque, mass, inertia, half)
     return n_steps, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
