@@ -516,26 +516,52 @@ def law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque, w
                       max_overlap_fraction, status, w_force, lo, hi)
 
 
-@njit(cache=True, inline="always")
-def chunk_bounds(nb_start, nc):
-    """Rows of the C = ``nc`` chunks of the parallel pass, balanced by listed pairs: chunk c
-    owns rows bounds[c] … bounds[c + 1] − 1 in the pair pass and in the kicks
-    (``integrate.kick_drift_chunks``), so a thread mostly reads what it wrote."""
-    n = nb_start.shape[0] - 1
-    cuts = np.linspace(0.0, float(nb_start[n]), nc + 1)
-    bounds = np.searchsorted(nb_start, cuts).astype(np.int64)
+#: the cost of a listed pair whose surfaces (paste layers included) met at the last build,
+#: in listed pairs apart: a contact costs 45 ns (Hooke) to 200 ns (the two-phase laws in 3D)
+#: against 4 ns for a pair apart (docs/performance.md, "Where the time goes")
+LIVE_PAIR_WEIGHT = 10
+
+
+@njit(cache=True)
+def balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc):
+    """Rows of the C = ``nc`` chunks of the parallel pass, balanced by the pairs' expected
+    cost: a pair costs 1, or 1 + ``LIVE_PAIR_WEIGHT`` when its surfaces met at the last
+    build (|x_ij| < R_i + R_j + δ_i + δ_j at ``pos_at_build``). Chunk c owns rows
+    bounds[c] … bounds[c + 1] − 1 in the pair pass and in the kicks
+    (``integrate.kick_drift_chunks``), so a thread mostly reads what it wrote. Chunks of equal
+    pair count (as before 2026-12-18) put the contacts unevenly — a deposit's dense rows beside the rows of
+    elements still falling. Everything it reads is fixed between two builds (and saved in a
+    checkpoint), so the chunks are too: a resumed run cuts the rows where the first did."""
+    n, dim = pos_at_build.shape
+    bounds = np.empty(nc + 1, np.int64)
     bounds[0], bounds[nc] = 0, n
+    if nc <= 1:
+        return bounds
+    cost = np.empty(n + 1)
+    cost[0] = 0.0
+    for i in range(n):
+        acc = 0.0
+        for k in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[k]
+            d2 = 0.0
+            for a in range(dim):
+                d = pos_at_build[i, a] - pos_at_build[j, a]
+                d2 += d * d
+            touch = radius[i] + radius[j] + layer[i] + layer[j]
+            acc += 1.0 + (LIVE_PAIR_WEIGHT if d2 < touch * touch else 0.0)
+        cost[i + 1] = cost[i] + acc
     for c in range(1, nc):
-        bounds[c] = min(max(bounds[c], bounds[c - 1]), n)
+        bounds[c] = min(max(np.searchsorted(cost, cost[n] * c / nc), bounds[c - 1]), n)
     return bounds
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force):
+                fbuf, tbuf, w_force, bounds):
     """Gravity, every pair and every wall into force/torque; serial, or in C = fbuf.shape[0] > 1
-    chunks of rows (balanced by pair count) run in parallel. A chunk owns its rows: it sets
+    chunks of rows (``bounds`` (C + 1,): ``balanced_bounds``, set once per list build) run in
+    parallel. A chunk owns its rows: it sets
     their gravity, adds its pairs and its rows' walls into them directly (each element's wall
     history is its own; each chunk reports its walls' forces apart, summed in chunk order);
     a pair reaching a later chunk's row j
@@ -567,7 +593,6 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
                       w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r,
                       hw_b, max_overlap_fraction, status, w_force, 0, n)
         return
-    bounds = chunk_bounds(nb_start, nc)
     reach = bounds[1:].copy()          # per chunk: one past the last row its pairs reach
     nw = w_type.shape[0]
     wf = np.zeros((nc, nw, 3))
@@ -626,33 +651,33 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
 def hooke_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                  nb_start, nb_j, hist_t, hist_r, hist_b,
                  w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                 max_overlap_fraction, status, fbuf, tbuf, w_force):
+                 max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force)
+                fbuf, tbuf, w_force, bounds)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
 def two_phase_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                      nb_start, nb_j, hist_t, hist_r, hist_b,
                      w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                     max_overlap_fraction, status, fbuf, tbuf, w_force):
+                     max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                 torque, nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force)
+                fbuf, tbuf, w_force, bounds)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
 def bingham_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, fbuf, tbuf, w_force):
+                   max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force)
+                fbuf, tbuf, w_force, bounds)
 
 
 #: the force kernel of each law, by its ``LAW_*`` number
@@ -688,12 +713,13 @@ def compute_forces(law, *args):
     Writes force (N, D) N and torque (N, R) N·m; updates pair and wall histories in place.
     status (4,) int64: on trouble [code, element, other element or -1 (wall: −2 − w), 0].
     fbuf (C, N, D), tbuf (C, N, R): per-chunk buffers of the parallel pair pass; C = 1 (shape
-    (1, 0, D) will do) runs serially. w_force (W, 3) N: the force each wall exerts on the
+    (1, 0, D) will do) runs serially. bounds (C + 1,) int64: the chunks' rows
+    (``balanced_bounds``; read only when C > 1). w_force (W, 3) N: the force each wall exerts on the
     elements at this step (set by the wall pass; left as it was if the pair pass tripped a
     guard).
 
     From Python: the kernel of ``law`` (``FORCE_KERNELS``) with the rest of the arguments:
     p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque, nb_start, nb_j,
     hist_t, hist_r, hist_b, w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t,
-    hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force."""
+    hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, bounds."""
     FORCE_KERNELS[law](*args)

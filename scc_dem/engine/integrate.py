@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import STATUS_NONFINITE, STATUS_OK, chunk_bounds, law_forces
+from .forces import STATUS_NONFINITE, STATUS_OK, balanced_bounds, law_forces
 from .neighbors import (build_neighbor_list, build_neighbor_list_chunks, build_wall_candidates,
                         build_wall_candidates_chunks, transfer_history, transfer_history_chunks,
                         walls_moved)
@@ -82,7 +82,7 @@ def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_a
 def kick_drift_chunks(bounds, pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
                       pos_at_build, half_skin):
     """``kick_drift`` with the rows split into the pair pass's chunks (``bounds``, from
-    ``forces.chunk_bounds``: chunk c owns rows bounds[c] … bounds[c + 1] − 1), one per
+    ``forces.balanced_bounds``: chunk c owns rows bounds[c] … bounds[c + 1] − 1), one per
     thread: each thread kicks and drifts the rows whose forces it summed, so the two cores
     exchange only the rows at the chunks' edges (a cache line between this machine's two
     cores costs ~250 ns one way; docs/performance.md). The chunks' "moved" flags are summed
@@ -138,8 +138,9 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
     rebuilds = 0
     half = 0.5 * dt
     nc = fbuf.shape[0]      # > 1: the threads' chunks own their rows in the kicks too
-    # the chunks' rows, set again at each rebuild (they follow the pair count)
-    bounds = chunk_bounds(nb_start, nc) if nc > 1 else np.zeros(2, np.int64)
+    # the chunks' rows, set again at each rebuild (a function of the list and the positions
+    # at its build only, so a chunk of steps begun anywhere between two builds cuts the same)
+    bounds = balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc)
     for s in range(n_steps):
         # the closing half kick of step s−1 and the opening one of step s, as one kick
         if nc > 1:
@@ -170,15 +171,15 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
                 w_start, w_idx = build_wall_candidates(pos, radius, reach, w_type, w_geom,
                                                        w_offset, w_active)
             nb_start, nb_j = new_start, new_j
-            if nc > 1:
-                bounds = chunk_bounds(nb_start, nc)
             pos_at_build[:, :] = pos
+            if nc > 1:
+                bounds = balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc)
             w_offset_at_build[:, :] = w_offset
             rebuilds += 1
         law_forces(law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                    torque, nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, fbuf, tbuf, w_force)
+                   max_overlap_fraction, status, fbuf, tbuf, w_force, bounds)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_impulse[w, c] += dt * w_force[w, c]

@@ -17,7 +17,7 @@ from ..errors import StabilityError
 from ..walls import WallSet, wall_distance
 from . import checkpoint_state as _checkpoint
 from .checkpoint_state import STATE_ARRAYS  # noqa: F401  (was defined here)
-from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, compute_forces
+from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, balanced_bounds, compute_forces
 from .integrate import advance, all_finite
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
 from .operations import Operation
@@ -203,7 +203,9 @@ class Simulation:
                        self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
                        wt, wg, wo, wv, wa, self._w_start, self._w_idx,
                        self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                       *self._buffers(), self.wall_force)
+                       *self._buffers(), self.wall_force,
+                       balanced_bounds(self._nb_start, self._nb_j, self._pos_at_build, s.radius,
+                                       s.layer, self.threads))
         self._check_status()
 
     def _releasable_energy(self) -> float:
