@@ -190,7 +190,7 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "threads of the step; > 1 splits the elements into that many chunks, each owned by "
         "one thread in the force pass and the kicks (docs/engine.md). Results are "
         "reproducible for a given value (they differ from the serial ones by round-off); 1 "
-        "because sweeps run one process per core and two threads pay 1.4–1.6× here, not yet "
+        "because sweeps run one process per core and two threads pay 1.6–1.7× here, not yet "
         "the 1.8× that would make them the default", AT_LEAST_ONE),
     Key("simulation", "hooke_normal_stiffness_n_m", "float", 2000.0, "N/m",
         "k_n of the Hooke law (the peer benchmark's 2000)", POSITIVE),
