@@ -29,6 +29,7 @@ def base_results(case, kind: str, sim, wall_time: float, ended_by: str, recorder
         "output": str(recorder.paths["h5"]) if recorder is not None else None,
         "seed": seed, "version": __version__,
         "contact_law": case.simulation.contact_law, "coarse_grain": case.simulation.coarse_grain,
+        "threads": int(sim.threads),
         # the coefficients the law used, the case's or the law's defaults (paste/coefficients.py)
         "paste_coefficients": resolve_paste_coefficients(case).to_dict(),
     }

@@ -127,3 +127,37 @@ def test_owned_chunks_give_the_serial_forces_for_any_chunk_count():
         assert np.allclose(w, w1, rtol=0, atol=1e-12 * np.abs(w1).max())
         for x, y in zip(h, h1):
             assert np.allclose(x, y, rtol=0, atol=1e-12 * max(np.abs(y).max(), 1e-300))
+
+
+def test_threads_auto_is_the_cores_this_process_may_use_and_the_result_says_so(tmp_path):
+    """``simulation.threads = "auto"`` passes validation and resolves to the cores the process
+    may run on, capped by Numba's thread count (a sweep worker's share); other strings and
+    counts below 1 are refused with the key named; a run's result records the count it used."""
+    import os
+
+    import numba
+
+    from scc_dem.case import load_case
+    from scc_dem.engine.simulation import resolve_threads
+    from scc_dem.errors import CaseError
+    from scc_dem.scenes import scene
+
+    case = "cases/bench_settle.toml"
+    assert load_case(case, ["simulation.threads=auto"]).simulation.threads == "auto"
+    for bad, word in (("all", 'an integer or "auto"'), ("0", 'or "auto"'), ("1.5", "integer")):
+        with pytest.raises(CaseError) as err:
+            load_case(case, [f"simulation.threads={bad}"])
+        assert "simulation.threads" in str(err.value) and word in str(err.value)
+    cores = len(os.sched_getaffinity(0))
+    assert resolve_threads("auto") == min(cores, numba.get_num_threads())
+    assert resolve_threads(3) == 3 and resolve_threads(1) == 1
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)            # as a sweep worker with one core to itself
+        assert resolve_threads("auto") == 1
+    finally:
+        numba.set_num_threads(old)
+    res = scene("settle").run(load_case(case, [
+        "simulation.threads=auto", "test.steps=20", "test.lattice_nz=4",
+        f"output.directory={tmp_path}"]))
+    assert res["threads"] == resolve_threads("auto") and res["steps"] == 20

@@ -56,7 +56,8 @@ plain string (`--set mix.grading=number-uniform`). Nested keys work:
 must each add up to 1 within 0.001.
 """
 
-_TYPE_DOC = {"float": "number", "int": "integer", "bool": "boolean", "str": "string",
+_TYPE_DOC = {"float": "number", "int": "integer", "int|auto": 'integer or "auto"',
+             "bool": "boolean", "str": "string",
              "list[float]": "list of numbers", "list[str]": "list of strings", "table": "table"}
 
 

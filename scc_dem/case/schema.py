@@ -92,7 +92,7 @@ def key_table(keys) -> dict[str, Key]:
     return {k.name: k for k in keys}
 
 
-_FIELD_TYPES = {"float": float, "int": int, "bool": bool, "str": str,
+_FIELD_TYPES = {"float": float, "int": int, "int|auto": int | str, "bool": bool, "str": str,
                 "list[float]": tuple[float, ...], "list[str]": tuple[str, ...], "table": tuple}
 
 

@@ -186,12 +186,15 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "side of the paste-pressure grid's cells, in largest outer element diameters "
         "(docs/model.md §6b): finer resolves a thinner deposit's free surface, but below "
         "~1 a packed cell need not hold an element's centre", Check("≥ 0.5", lambda v: v >= 0.5)),
-    Key("simulation", "threads", "int", 1, "",
+    Key("simulation", "threads", "int|auto", 1, "",
         "threads of the step; > 1 splits the elements into that many chunks, each owned by "
-        "one thread in the force pass and the kicks (docs/engine.md). Results are "
-        "reproducible for a given value (they differ from the serial ones by round-off); 1 "
-        "because sweeps run one process per core and two threads pay 1.6–1.7× here, not yet "
-        "the 1.8× that would make them the default", AT_LEAST_ONE),
+        "one thread in the force pass, the kicks and the rebuilds (docs/engine.md); \"auto\": "
+        "as many as the process may use (the cores it may run on; in a `sweep --jobs` worker "
+        "its share of them), recorded in the result as `threads`. Results are reproducible "
+        "for a given count (they differ from the serial ones by round-off, so \"auto\" can "
+        "give another trajectory on another machine); 1 because sweeps run one process per "
+        "core and two threads pay 1.6–1.7× here, not yet the 1.8× that would make \"auto\" "
+        "the default", Check("≥ 1, or \"auto\"", lambda v: v == "auto" or v >= 1)),
     Key("simulation", "hooke_normal_stiffness_n_m", "float", 2000.0, "N/m",
         "k_n of the Hooke law (the peer benchmark's 2000)", POSITIVE),
     Key("simulation", "hooke_friction", "float", 0.5, "", "μ of the Hooke law", NON_NEGATIVE),

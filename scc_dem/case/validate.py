@@ -15,7 +15,8 @@ from .model import Case
 from .schema import Checker, Key
 from .sections import RECIPE_KEYS, TEST_KIND_KEY, PasteComponent
 
-TYPE_WORDS = {"float": "a number", "int": "an integer", "bool": "true or false",
+TYPE_WORDS = {"float": "a number", "int": "an integer", "int|auto": 'an integer or "auto"',
+              "bool": "true or false",
               "str": "a string", "list[float]": "a list of numbers",
               "list[str]": "a list of strings", "table": "a table"}
 
@@ -50,6 +51,9 @@ def _coerce_scalar(value, type_: str):
         return False, value
     if type_ == "int":
         return isinstance(value, int) and not isinstance(value, bool), value
+    if type_ == "int|auto":
+        return (value == "auto" if isinstance(value, str)
+                else isinstance(value, int) and not isinstance(value, bool)), value
     if type_ == "bool":
         return isinstance(value, bool), value
     if type_ == "str":
@@ -99,7 +103,7 @@ class Builder(Checker):
             self.problem(dotted, f"{_show(raw)} is not a choice (expected one of {listed}{hint})")
             return None
         if key.check and not key.check.ok(v):
-            what = "out of range" if type_ in ("float", "int") else "not allowed"
+            what = "out of range" if type_ in ("float", "int", "int|auto") else "not allowed"
             self.problem(dotted, f"{_show(raw)} is {what} (expected {key.check.expected})")
             return None
         return v

@@ -6,6 +6,7 @@ its writers and monitors; ``run`` then advances in compiled chunks between event
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from dataclasses import dataclass
 from typing import Callable
@@ -65,6 +66,22 @@ class Snapshot:
 
     def get(self, name):
         return getattr(self, name)
+
+
+def resolve_threads(threads) -> int:
+    """The step's thread count for ``simulation.threads``: an integer as given; "auto" as many
+    as this process may use — the cores it may run on (its CPU affinity), at most Numba's
+    thread count, which a ``sweep --jobs`` worker sets to its share of the cores
+    (``sweep.run``), so a sweep's runs stay at one thread per process on a machine with one
+    core per worker."""
+    if threads != "auto":
+        return max(1, int(threads))
+    import numba
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:          # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, numba.get_num_threads()))
 
 
 class Simulation:

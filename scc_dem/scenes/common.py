@@ -15,6 +15,7 @@ import numpy as np
 from ..case import Case
 from ..contact import hooke_params, law_id, two_phase_params
 from ..engine import Simulation, make_state
+from ..engine.simulation import resolve_threads
 from ..engine.timestep import choose_time_step
 from ..mix import element_mass, sample_core_diameters
 from ..paste.coefficients import resolve_paste_coefficients
@@ -142,7 +143,7 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
             f"(k_max {ts.stiffness:.4g} N/m, {state.n} elements, {sim_spec.dimension}D)")
     sim = Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
                      max_overlap_fraction=sim_spec.max_overlap_fraction,
-                     threads=sim_spec.threads)
+                     threads=resolve_threads(sim_spec.threads))
     if paste_pressure:
         attach_paste_pressure(case, sim, log)
     return sim
