@@ -105,7 +105,8 @@ def main(argv=None) -> int:
                 e, np.zeros((0, 6)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int8),
                 np.zeros(1, np.int64), e, np.zeros((n, 0, dim)), np.zeros((n, 0, rdim)),
                 np.zeros((n, 0), np.int8), 0.5, status, np.zeros((1, 0, dim)),
-                np.zeros((1, 0, rdim)), np.zeros((0, 3)), np.array([0, n], np.int64))
+                np.zeros((1, 0, rdim)), np.zeros((0, 3)),
+                F.balanced_chunks(s, j, pos, rad, layer, 1))
         for _ in range(3):
             F.compute_forces(*args)
         t_pair = best_of(lambda: F.compute_forces(*args), a.repeat, 50)
@@ -113,7 +114,7 @@ def main(argv=None) -> int:
         for t in [int(x) for x in a.threads.split(",") if int(x) > 1]:
             numba.set_num_threads(min(t, numba.config.NUMBA_NUM_THREADS))
             targs = args[:-4] + (np.zeros((t, n, dim)), np.zeros((t, n, rdim)), args[-2],
-                                 F.balanced_bounds(s, j, pos, rad, layer, t))
+                                 F.balanced_chunks(s, j, pos, rad, layer, t))
             for _ in range(3):
                 F.compute_forces(*targs)
             by_threads.append((t, best_of(lambda: F.compute_forces(*targs), a.repeat, 50)))

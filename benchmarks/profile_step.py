@@ -49,18 +49,20 @@ def _pairs_only(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
                 np.zeros((pos.shape[0], 0, omega.shape[1])),
                 np.zeros((pos.shape[0], 0), np.int8))
     no_wall_force = np.zeros((0, 3))
-    bounds = F.balanced_bounds(nb_start, nb_j, pos, radius, layer, fbuf.shape[0])
+    # at one thread (this profile's) the table only says "one chunk"; with more the spills
+    # would stay in fbuf (forces.merge_spills)
+    chunks = F.balanced_chunks(nb_start, nb_j, pos, radius, layer, fbuf.shape[0])
     if law == LAW_HOOKE:
         return F._force_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                             force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
-                            status, fbuf, tbuf, no_wall_force, bounds)
+                            status, fbuf, tbuf, no_wall_force, chunks)
     elif law == LAW_BINGHAM:
         return F._force_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                             force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
-                            status, fbuf, tbuf, no_wall_force, bounds)
+                            status, fbuf, tbuf, no_wall_force, chunks)
     return F._force_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                         force, torque, nb_start, nb_j, hist_t, hist_r, hist_b, no_walls, mof,
-                        status, fbuf, tbuf, no_wall_force, bounds)
+                        status, fbuf, tbuf, no_wall_force, chunks)
 
 
 @njit(cache=True, error_model="numpy", fastmath=F.FAST)

@@ -101,12 +101,12 @@ def test_owned_chunks_give_the_serial_forces_for_any_chunk_count():
     sim = Simulation(st, walls, LAW_BINGHAM, p, ts, gravity=(0, 0, -9.81))
     sim.run(steps=6000)             # landed: bridges, wall contacts
     assert np.count_nonzero(sim._hist_b) > 50 and np.count_nonzero(sim._hw_b) > 5
-    from scc_dem.engine.forces import balanced_bounds
+    from scc_dem.engine.forces import balanced_chunks
     rows = np.repeat(np.arange(len(pos)), np.diff(sim._nb_start))
     bridged = sim._hist_b != 0
     for chunks in (2, 3):       # some bridged pairs reach across a chunk's end: the spills
-        ends = balanced_bounds(sim._nb_start, sim._nb_j, sim._pos_at_build, st.radius, st.layer,
-                               chunks)[1:-1]
+        ends = balanced_chunks(sim._nb_start, sim._nb_j, sim._pos_at_build, st.radius, st.layer,
+                               chunks)[0, 1:-1]
         assert any(np.any(bridged & (rows < e) & (sim._nb_j >= e)) for e in ends)
     names = ("_hist_t", "_hist_r", "_hist_b", "_hw_t", "_hw_r", "_hw_b")
     saved = {n: getattr(sim, n).copy() for n in names}

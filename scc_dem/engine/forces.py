@@ -523,20 +523,23 @@ LIVE_PAIR_WEIGHT = 10
 
 
 @njit(cache=True)
-def balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc):
-    """Rows of the C = ``nc`` chunks of the parallel pass, balanced by the pairs' expected
-    cost: a pair costs 1, or 1 + ``LIVE_PAIR_WEIGHT`` when its surfaces met at the last
-    build (|x_ij| < R_i + R_j + δ_i + δ_j at ``pos_at_build``). Chunk c owns rows
-    bounds[c] … bounds[c + 1] − 1 in the pair pass and in the kicks
-    (``integrate.kick_drift_chunks``), so a thread mostly reads what it wrote. Chunks of equal
-    pair count (as before 2026-12-18) put the contacts unevenly — a deposit's dense rows beside the rows of
+def balanced_chunks(nb_start, nb_j, pos_at_build, radius, layer, nc):
+    """The chunk table (2, C + 1) int64 of the parallel pass for C = ``nc`` chunks: row 0 the
+    chunks' rows — chunk c owns rows [0, c] … [0, c + 1] − 1 in the pair pass and in the kicks
+    (``integrate.kick_drift_chunks``), so a thread mostly reads what it wrote — and row 1, per
+    chunk, one past the last row its spills reach (set by the force pass, read by
+    ``take_spills``). The rows are balanced by the pairs' expected cost: a pair costs 1, or
+    1 + ``LIVE_PAIR_WEIGHT`` when its surfaces met at the last build
+    (|x_ij| < R_i + R_j + δ_i + δ_j at ``pos_at_build``). Chunks of equal pair count (as
+    before 2026-12-18) put the contacts unevenly — a deposit's dense rows beside the rows of
     elements still falling. Everything it reads is fixed between two builds (and saved in a
     checkpoint), so the chunks are too: a resumed run cuts the rows where the first did."""
     n, dim = pos_at_build.shape
-    bounds = np.empty(nc + 1, np.int64)
-    bounds[0], bounds[nc] = 0, n
+    chunks = np.zeros((2, nc + 1), np.int64)
+    chunks[0, nc] = n
     if nc <= 1:
-        return bounds
+        chunks[1, 0] = n
+        return chunks
     cost = np.empty(n + 1)
     cost[0] = 0.0
     for i in range(n):
@@ -551,24 +554,55 @@ def balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc):
             acc += 1.0 + (LIVE_PAIR_WEIGHT if d2 < touch * touch else 0.0)
         cost[i + 1] = cost[i] + acc
     for c in range(1, nc):
-        bounds[c] = min(max(np.searchsorted(cost, cost[n] * c / nc), bounds[c - 1]), n)
-    return bounds
+        chunks[0, c] = min(max(np.searchsorted(cost, cost[n] * c / nc), chunks[0, c - 1]), n)
+    for c in range(nc):
+        chunks[1, c] = chunks[0, c + 1]     # no spills yet
+    return chunks
+
+
+@njit(cache=True, inline="always")
+def take_spills(c, chunks, fbuf, tbuf, force, torque):
+    """Add into chunk c's own rows what the earlier chunks' pairs spilled there (their
+    ``fbuf``/``tbuf``), chunk after chunk — run by chunk c's thread, in the kick that follows
+    the force pass, so the rows stay in the cache of the core that owns them (a row another
+    core writes and this one reads back costs ~250 ns a cache line here). Row by row the sum
+    is the one the force pass would make: its own pairs and walls first, then the spills in
+    chunk order."""
+    lo, hi = chunks[0, c], chunks[0, c + 1]
+    dim = force.shape[1]
+    rdim = torque.shape[1]
+    for cp in range(c):
+        for i in range(max(lo, chunks[0, cp + 1]), min(hi, chunks[1, cp])):
+            for a in range(dim):
+                force[i, a] += fbuf[cp, i, a]
+            for a in range(rdim):
+                torque[i, a] += tbuf[cp, i, a]
+
+
+@njit(cache=True)
+def merge_spills(chunks, fbuf, tbuf, force, torque):
+    """Every chunk's ``take_spills``, serially: the forces complete after a force pass called
+    alone (``compute_forces`` leaves the spills in the buffers when C > 1)."""
+    for c in range(1, chunks.shape[1] - 1):
+        take_spills(c, chunks, fbuf, tbuf, force, torque)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force, bounds):
+                fbuf, tbuf, w_force, chunks):
     """Gravity, every pair and every wall into force/torque; serial, or in C = fbuf.shape[0] > 1
-    chunks of rows (``bounds`` (C + 1,): ``balanced_bounds``, set once per list build) run in
+    chunks of rows (``chunks``: ``balanced_chunks``, set once per list build) run in
     parallel. A chunk owns its rows: it sets
     their gravity, adds its pairs and its rows' walls into them directly (each element's wall
     history is its own; each chunk reports its walls' forces apart, summed in chunk order);
     a pair reaching a later chunk's row j
     (the half list has j > i) adds j's share into the chunk's buffer ``fbuf[c]``, of which
-    only the rows past the chunk's end that its pairs reach are zeroed and, after the parallel
-    region, added in chunk order — so results depend on C, never on thread scheduling, and
-    no thread zeroes or reads a full-length buffer (issue 10; docs/performance.md)."""
+    only the rows past the chunk's end that its pairs reach are zeroed (their end goes to
+    ``chunks[1, c]``). The spills are left in the buffers: the owner of each row adds them
+    (``take_spills``, in chunk order) in the kick that follows, or ``merge_spills`` — so
+    results depend on C, never on thread scheduling, and no thread zeroes or reads a
+    full-length buffer (issue 10; docs/performance.md)."""
     # the walls' arrays come as one tuple: a call with more than 30 arguments compiles to a
     # *args call (CPython's stack guideline), which Numba cannot inline
     w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b = walls
@@ -593,7 +627,7 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
                       w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r,
                       hw_b, max_overlap_fraction, status, w_force, 0, n)
         return
-    reach = bounds[1:].copy()          # per chunk: one past the last row its pairs reach
+    bounds = chunks[0]
     nw = w_type.shape[0]
     wf = np.zeros((nc, nw, 3))
     oks = np.ones(nc, np.bool_)
@@ -611,7 +645,7 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
         for k in range(nb_start[lo], nb_start[hi]):
             if nb_j[k] >= top:
                 top = nb_j[k] + 1
-        reach[c] = top
+        chunks[1, c] = top           # one past the last row its spills reach
         fb = fbuf[c]
         tb = tbuf[c]
         for i in range(hi, top):
@@ -626,12 +660,6 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
             law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque,
                       w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r,
                       hw_b, max_overlap_fraction, status, wf[c], lo, hi)
-    for c in range(nc):
-        for i in range(bounds[c + 1], reach[c]):
-            for a in range(dim):
-                force[i, a] += fbuf[c, i, a]
-            for a in range(rdim):
-                torque[i, a] += tbuf[c, i, a]
     if oks.all():
         for w in range(nw):
             for a in range(3):
@@ -651,33 +679,33 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
 def hooke_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                  nb_start, nb_j, hist_t, hist_r, hist_b,
                  w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                 max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
+                 max_overlap_fraction, status, fbuf, tbuf, w_force, chunks):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_HOOKE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force, bounds)
+                fbuf, tbuf, w_force, chunks)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
 def two_phase_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                      nb_start, nb_j, hist_t, hist_r, hist_b,
                      w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                     max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
+                     max_overlap_fraction, status, fbuf, tbuf, w_force, chunks):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_TWO_PHASE, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                 torque, nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force, bounds)
+                fbuf, tbuf, w_force, chunks)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, parallel=True)
 def bingham_forces(p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                    nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, fbuf, tbuf, w_force, bounds):
+                   max_overlap_fraction, status, fbuf, tbuf, w_force, chunks):
     walls = (w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b)
     _force_pass(LAW_BINGHAM, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque,
                 nb_start, nb_j, hist_t, hist_r, hist_b, walls, max_overlap_fraction, status,
-                fbuf, tbuf, w_force, bounds)
+                fbuf, tbuf, w_force, chunks)
 
 
 #: the force kernel of each law, by its ``LAW_*`` number
@@ -713,13 +741,14 @@ def compute_forces(law, *args):
     Writes force (N, D) N and torque (N, R) N·m; updates pair and wall histories in place.
     status (4,) int64: on trouble [code, element, other element or -1 (wall: −2 − w), 0].
     fbuf (C, N, D), tbuf (C, N, R): per-chunk buffers of the parallel pair pass; C = 1 (shape
-    (1, 0, D) will do) runs serially. bounds (C + 1,) int64: the chunks' rows
-    (``balanced_bounds``; read only when C > 1). w_force (W, 3) N: the force each wall exerts on the
+    (1, 0, D) will do) runs serially. chunks (2, C + 1) int64: the chunk table
+    (``balanced_chunks``; read, and its spill ends written, only when C > 1: the spills then
+    stay in fbuf/tbuf until ``merge_spills`` or the next kick adds them). w_force (W, 3) N: the force each wall exerts on the
     elements at this step (set by the wall pass; left as it was if the pair pass tripped a
     guard).
 
     From Python: the kernel of ``law`` (``FORCE_KERNELS``) with the rest of the arguments:
     p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force, torque, nb_start, nb_j,
     hist_t, hist_r, hist_b, w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t,
-    hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, bounds."""
+    hw_r, hw_b, max_overlap_fraction, status, fbuf, tbuf, w_force, chunks."""
     FORCE_KERNELS[law](*args)

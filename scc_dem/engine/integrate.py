@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import STATUS_NONFINITE, STATUS_OK, balanced_bounds, law_forces
+from .forces import STATUS_NONFINITE, STATUS_OK, balanced_chunks, law_forces, take_spills
 from .neighbors import (build_neighbor_list, build_neighbor_list_chunks, build_wall_candidates,
                         build_wall_candidates_chunks, transfer_history, transfer_history_chunks,
                         walls_moved)
@@ -79,29 +79,35 @@ def kick_drift(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt, pos_a
 
 
 @njit(cache=True, parallel=True)
-def kick_drift_chunks(bounds, pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
-                      pos_at_build, half_skin):
-    """``kick_drift`` with the rows split into the pair pass's chunks (``bounds``, from
-    ``forces.balanced_bounds``: chunk c owns rows bounds[c] … bounds[c + 1] − 1), one per
-    thread: each thread kicks and drifts the rows whose forces it summed, so the two cores
-    exchange only the rows at the chunks' edges (a cache line between this machine's two
-    cores costs ~250 ns one way; docs/performance.md). The chunks' "moved" flags are summed
+def kick_drift_chunks(chunks, spills, fbuf, tbuf, pos, vel, omega, force, torque, mass, inertia,
+                      kick_dt, dt, pos_at_build, half_skin):
+    """``kick_drift`` with the rows split into the pair pass's chunks (``chunks``, from
+    ``forces.balanced_chunks``: chunk c owns rows chunks[0, c] … chunks[0, c + 1] − 1), one per
+    thread: each thread first adds, when ``spills``, what the last force pass left for its
+    rows in the earlier chunks' buffers (``forces.take_spills``), then kicks and drifts the
+    rows whose forces it summed, so the two cores exchange only the rows at the chunks' edges
+    (a cache line between this machine's two cores costs ~250 ns one way;
+    docs/performance.md). The chunks' "moved" flags are summed
     as a reduction (each thread its own copy), not written side by side into one array."""
-    nc = bounds.shape[0] - 1
+    nc = chunks.shape[1] - 1
     moved = 0
     for c in prange(nc):
+        if spills:
+            take_spills(c, chunks, fbuf, tbuf, force, torque)
         moved += int(_kick_drift_rows(pos, vel, omega, force, torque, mass, inertia, kick_dt, dt,
-                                      pos_at_build, half_skin, bounds[c], bounds[c + 1]))
+                                      pos_at_build, half_skin, chunks[0, c], chunks[0, c + 1]))
     return moved > 0
 
 
 @njit(cache=True, parallel=True)
-def half_kick_chunks(bounds, vel, omega, force, torque, mass, inertia, half_dt):
-    """``half_kick`` over the pair pass's chunks (``kick_drift_chunks``)."""
-    nc = bounds.shape[0] - 1
+def half_kick_chunks(chunks, fbuf, tbuf, vel, omega, force, torque, mass, inertia, half_dt):
+    """``half_kick`` over the pair pass's chunks, each adding its spills first
+    (``kick_drift_chunks``): the forces are complete again when it returns."""
+    nc = chunks.shape[1] - 1
     for c in prange(nc):
-        _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, bounds[c],
-                        bounds[c + 1])
+        take_spills(c, chunks, fbuf, tbuf, force, torque)
+        _half_kick_rows(vel, omega, force, torque, mass, inertia, half_dt, chunks[0, c],
+                        chunks[0, c + 1])
 
 
 @njit(cache=True)
@@ -139,13 +145,16 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
     half = 0.5 * dt
     nc = fbuf.shape[0]      # > 1: the threads' chunks own their rows in the kicks too
     # the chunks' rows, set again at each rebuild (a function of the list and the positions
-    # at its build only, so a chunk of steps begun anywhere between two builds cuts the same)
-    bounds = balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc)
+    # at its build only, so a chunk of steps begun anywhere between two builds cuts the same);
+    # the force pass leaves its spills for the next kick to add (the forces this call starts
+    # from are complete: the last call's closing half kick, or Simulation._forces, added them)
+    chunks = balanced_chunks(nb_start, nb_j, pos_at_build, radius, layer, nc)
     for s in range(n_steps):
         # the closing half kick of step s−1 and the opening one of step s, as one kick
         if nc > 1:
-            moved = kick_drift_chunks(bounds, pos, vel, omega, force, torque, mass, inertia,
-                                      half if s == 0 else dt, dt, pos_at_build, half_skin)
+            moved = kick_drift_chunks(chunks, s > 0, fbuf, tbuf, pos, vel, omega, force, torque,
+                                      mass, inertia, half if s == 0 else dt, dt, pos_at_build,
+                                      half_skin)
         else:
             moved = kick_drift(pos, vel, omega, force, torque, mass, inertia,
                                half if s == 0 else dt, dt, pos_at_build, half_skin)
@@ -173,13 +182,13 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
             nb_start, nb_j = new_start, new_j
             pos_at_build[:, :] = pos
             if nc > 1:
-                bounds = balanced_bounds(nb_start, nb_j, pos_at_build, radius, layer, nc)
+                chunks = balanced_chunks(nb_start, nb_j, pos_at_build, radius, layer, nc)
             w_offset_at_build[:, :] = w_offset
             rebuilds += 1
         law_forces(law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, force,
                    torque, nb_start, nb_j, hist_t, hist_r, hist_b,
                    w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b,
-                   max_overlap_fraction, status, fbuf, tbuf, w_force, bounds)
+                   max_overlap_fraction, status, fbuf, tbuf, w_force, chunks)
         for w in range(w_type.shape[0]):
             for c in range(3):
                 w_impulse[w, c] += dt * w_force[w, c]
@@ -187,7 +196,7 @@ def advance(n_steps, law_tag, p, dt, gx, gy, gz,
             return s + 1, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx
     # closing half kick of the last step: velocities are in step with positions again
     if nc > 1:
-        half_kick_chunks(bounds, vel, omega, force, torque, mass, inertia, half)
+        half_kick_chunks(chunks, fbuf, tbuf, vel, omega, force, torque, mass, inertia, half)
     else:
         half_kick(vel, omega, force, torque, mass, inertia, half)
     return n_steps, rebuilds, nb_start, nb_j, hist_t, hist_r, hist_b, w_start, w_idx

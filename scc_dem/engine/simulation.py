@@ -18,7 +18,8 @@ from ..errors import StabilityError
 from ..walls import WallSet, wall_distance
 from . import checkpoint_state as _checkpoint
 from .checkpoint_state import STATE_ARRAYS  # noqa: F401  (was defined here)
-from .forces import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, balanced_bounds, compute_forces
+from .forces import (STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, balanced_chunks, compute_forces,
+                     merge_spills)
 from .integrate import advance, all_finite
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
 from .operations import Operation
@@ -215,14 +216,17 @@ class Simulation:
             self._rebuild_lists()
         wt, wg, wo, wv, wa = self._wall_arrays()
         gx, gy, gz = self.gravity3
+        chunks = balanced_chunks(self._nb_start, self._nb_j, self._pos_at_build, s.radius,
+                                 s.layer, self.threads)
+        fbuf, tbuf = self._buffers()
         compute_forces(self.law, self.params, self.dt, gx, gy, gz, s.position, s.velocity,
                        s.angular_velocity, s.radius, s.layer, s.mass, s.force, s.torque,
                        self._nb_start, self._nb_j, self._hist_t, self._hist_r, self._hist_b,
                        wt, wg, wo, wv, wa, self._w_start, self._w_idx,
                        self._hw_t, self._hw_r, self._hw_b, self.max_overlap_fraction, self._status,
-                       *self._buffers(), self.wall_force,
-                       balanced_bounds(self._nb_start, self._nb_j, self._pos_at_build, s.radius,
-                                       s.layer, self.threads))
+                       fbuf, tbuf, self.wall_force, chunks)
+        if fbuf.shape[0] > 1:       # the force pass leaves the spills to the kicks
+            merge_spills(chunks, fbuf, tbuf, s.force, s.torque)
         self._check_status()
 
     def _releasable_energy(self) -> float:
