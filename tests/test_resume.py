@@ -370,3 +370,45 @@ def test_a_killed_rheometer_run_resumes_bit_identically(tmp_path, whole_rheomete
     assert resumed_at == [ck["time"]]
     _same_run(whole_dir, whole, json.loads((out / "rheometer_N3.json").read_text()), h5)
     assert not checkpoint_path(h5).exists()
+
+
+#: the gravity-loaded box (scenes/rheometer/gravity.py): the same tiny box and stages, the
+#: prelude its settling under gravity with the paste's pressure on (0.4 s after the fall)
+GRAVITY_SETS = RHEO_SETS + ["--set", "test.loading=gravity",
+                            "--set", "test.shear_plane_depth_diameters=3"]
+
+
+@pytest.fixture(scope="module")
+def whole_gravity_box(tmp_path_factory):
+    out = tmp_path_factory.mktemp("whole_gravity_box")
+    return out, _cli(out, case=RHEOMETER, sets=GRAVITY_SETS)
+
+
+@pytest.mark.parametrize("phase,after,measuring", [
+    ("prelude", 6, None),      # t = 0.18 s: settling under gravity, no run file yet
+    ("run", 3, True),          # t = 0.09 s: the first stage's measuring window
+])
+def test_a_killed_gravity_loaded_box_resumes_bit_identically(tmp_path, whole_gravity_box,
+                                                             phase, after, measuring):
+    from scc_dem.output.checkpoint import read_checkpoint
+    whole_dir, whole = whole_gravity_box
+    assert whole["loading"] == "gravity" and len(whole["flow_curve"]) == 2
+    out = tmp_path / "killed"
+    proc = _stop(RHEOMETER, GRAVITY_SETS, out, phase, after)
+    assert proc.returncode == -9, proc.stderr
+    h5 = out / "rheometer_N3.h5"
+    ck = read_checkpoint(checkpoint_path(h5))
+    assert ck["scene"]["phase"] == phase and partial_path(h5).exists() == (phase == "run")
+    if phase == "prelude":
+        assert ck["scene"]["prelude"]["state"]["step"] == "settle"
+        assert "paste_pressure" in ck["scene"]["operations"]
+    else:
+        proto = ck["scene"]["operations"]["shear_protocol"]
+        assert proto["at"]["step"] == "shear"
+        assert (proto["shear"]["impulse_at_measure"] is not None) == measuring
+        assert ck["scene"]["prelude"]["name"] == "gravity_settling"
+    res = runner.invoke(app, ["run", RHEOMETER, *GRAVITY_SETS, "--set",
+                              f"output.directory={out}", "--resume", "--quiet"])
+    assert res.exit_code == 0, res.output
+    _same_run(whole_dir, whole, json.loads((out / "rheometer_N3.json").read_text()), h5)
+    assert not checkpoint_path(h5).exists()

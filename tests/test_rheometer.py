@@ -166,3 +166,68 @@ def test_piston_servo_settles_on_its_target_whatever_the_paste_films_viscosity(f
             stresses.append(servo.normal_stress)
     assert max(stresses) <= target * 1.05              # no overshoot beyond the target
     assert abs(stresses[-1] - target) < 0.01 * target  # and there in the end
+
+
+def test_surface_height_is_the_median_of_the_columns_highest_tops():
+    """A flat layer with one grain standing proud: the surface is the layer's top, not the
+    proud grain's (2D columns along x, 3D squares)."""
+    import numpy as np
+    from scc_dem.scenes.rheometer.gravity import surface_height
+    from scc_dem.scenes.rheometer.geometry import ShearBox
+    r = 0.5
+    xs = np.arange(10) + 0.5
+    pos2 = np.array([(x, z) for x in xs for z in (0.5, 1.5, 2.5)])
+    pos2 = np.vstack([pos2, [[4.5, 3.5]]])                    # the proud grain
+    rad2 = np.full(len(pos2), r)
+    assert surface_height(pos2, rad2, ShearBox(2, 10.0, 5.0), 1.0) == pytest.approx(3.0)
+    pos3 = np.array([(x, y, z) for x in xs for y in xs for z in (0.5, 1.5)])
+    pos3 = np.vstack([pos3, [[4.5, 4.5, 2.5], [5.5, 4.5, 2.5]]])
+    rad3 = np.full(len(pos3), r)
+    assert surface_height(pos3, rad3, ShearBox(3, 10.0, 5.0), 1.0) == pytest.approx(2.0)
+
+
+def run_gravity_cell(tmp_path, name, extra=()):
+    from typer.testing import CliRunner
+    from scc_dem.cli import app
+    args = ["run", "cases/rheometer_N3.toml", "--json", "--quiet", "--set", "test.loading=gravity",
+            "--set", f"output.directory={tmp_path}", "--set", f"output.name={name}",
+            "--set", "test.box_width_diameters=12", "--set", "test.sample_height_diameters=8",
+            "--set", "test.shear_plane_depth_diameters=3", "--set", "test.shear_rates_per_s=[2.0]",
+            "--set", "test.shear_travel_diameters=3", "--set", "output.frame_interval_s=0",
+            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10",
+            "--set", "paste.plastic_viscosity_pa_s=1", *extra]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
+
+
+def test_gravity_loaded_box_carries_the_weight_less_the_paste_pressure(tmp_path):
+    """Loaded by gravity the sample's paste carries β of the weight (the paste's pressure is
+    on, unlike in the piston's box): the plane's effective stress — the buoyant weight above
+    it less what the upper box holds, from the walls' impulses — falls well below its value
+    with the pressure off, and the box measures a positive strength either way."""
+    on = run_gravity_cell(tmp_path, "on")
+    off = run_gravity_cell(tmp_path, "off", ["--set", "paste.pressure_share=0"])
+    assert on["loading"] == "gravity" and 0.85 < on["paste_pressure_share"] < 0.95
+    assert off["paste_pressure_share"] == 0.0
+    q_on, q_off = on["flow_curve"][0], off["flow_curve"][0]
+    assert on["nominal_normal_stress_pa"] < 0.15 * off["nominal_normal_stress_pa"]
+    assert 0.0 < q_on["normal_stress_pa"] < 0.5 * q_off["normal_stress_pa"]
+    assert q_on["shear_stress_pa"] > 0.0 and q_off["shear_stress_pa"] > 0.0
+    # the shear plane sits where it was asked, below the settled surface
+    assert on["shear_plane_depth_m"] == pytest.approx(
+        on["sample_height_m"] - on["shear_plane_height_m"])
+
+
+def test_gravity_loading_rejects_a_plane_too_deep_and_no_gravity(tmp_path):
+    from typer.testing import CliRunner
+    from scc_dem.cli import app
+    base = ["run", "cases/rheometer_N3.toml", "--quiet", "--set", "test.loading=gravity",
+            "--set", f"output.directory={tmp_path}"]
+    res = CliRunner().invoke(app, base + ["--set", "test.sample_height_diameters=8",
+                                          "--set", "test.shear_plane_depth_diameters=7"])
+    assert res.exit_code == 2
+    assert "test.shear_plane_depth_diameters" in res.output and "at most" in res.output
+    res = CliRunner().invoke(app, base + ["--set", "simulation.gravity_m_s2=0"])
+    assert res.exit_code == 2 and "gravity" in res.output
+    assert not list(tmp_path.iterdir())

@@ -103,7 +103,9 @@ class PasteCoefficients:
 def resolve_paste_coefficients(case) -> PasteCoefficients:
     """The case's values where it gives them, the law's defaults (above) where not. The
     yield coefficient only acts in two_phase_bingham; the paste's pressure is never on with
-    the Hooke benchmark law or in the rheometer."""
+    the Hooke benchmark law or in the rheometer's piston-loaded box (it is on in the box
+    loaded by gravity, ``test.loading = "gravity"``, whose sample is to carry its weight as
+    a slump's deposit does)."""
     law = case.simulation.contact_law
     d = LAW_DEFAULTS[law]
     p = case.paste
@@ -114,7 +116,9 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
     share = p.pressure_share
     if share is None:
         share = case.mix_result.paste_weight_share if d.pressure_from_mix else 0.0
-    if law == "hooke" or case.test.kind == "rheometer":
+    piston_cell = case.test.kind == "rheometer" and \
+        getattr(case.test, "loading", "piston") == "piston"
+    if law == "hooke" or piston_cell:
         # the Hooke benchmark has no paste; the rheometer's piston loads the contacts, so it
         # measures the strength against the effective pressure (docs/model.md §6b)
         share = 0.0

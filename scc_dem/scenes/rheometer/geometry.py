@@ -73,6 +73,24 @@ class ShearBox:
         self._side(walls, "box", 0.0, self.top)
         return walls
 
+    def open_walls(self) -> WallSet:
+        """The box of one piece without a piston: floor and sides (the gravity-loaded box)."""
+        walls = WallSet(self.dimension)
+        d = self.dimension
+        walls.add("floor", Plane((0.0,) * d, (0.0,) * (d - 1) + (1.0,)))
+        self._side(walls, "box", 0.0, self.top)
+        return walls
+
+    def open_shear_walls(self, split_z: float, gap: float = 0.0) -> WallSet:
+        """The split box without a piston (the gravity-loaded box): floor, lower and upper
+        halves ``gap`` apart at ``split_z``; the sample's surface is free."""
+        walls = WallSet(self.dimension)
+        d = self.dimension
+        walls.add("floor", Plane((0.0,) * d, (0.0,) * (d - 1) + (1.0,)))
+        self._side(walls, "lower_box", 0.0, split_z - 0.5 * gap)
+        self._side(walls, "upper_box", split_z + 0.5 * gap, self.top)
+        return walls
+
     def shear_walls(self, split_z: float, piston_z: float, gap: float = 0.0) -> WallSet:
         """The split box: halves ``gap`` (m) apart at ``split_z``, as the rings of a
         laboratory shear box are set a little apart, so that no element is cut between the

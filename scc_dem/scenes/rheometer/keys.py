@@ -10,6 +10,16 @@ AT_LEAST_EIGHT = Check("≥ 8", lambda v: v >= 8)
 
 KEYS = kind_keys(
     KIND,
+    Key("test", "loading", "str", "piston", "",
+        "what loads the sample: 'piston', a servo-controlled piston at each of "
+        "normal_stresses_pa, without gravity and without the paste's pressure (the contacts "
+        "carry the stress); 'gravity', the sample's own weight with the paste's pressure on, "
+        "no piston, the shear plane shear_plane_depth_diameters below the settled surface "
+        "(normal_stresses_pa is not used: the layer above sets the stress, as in a slump's "
+        "deposit)", choices=("piston", "gravity")),
+    Key("test", "shear_plane_depth_diameters", "float", 3.0, "",
+        "loading = 'gravity': depth of the shear plane below the settled surface, in mean "
+        "outer element diameters (a slump deposit is 2–3 thick)", POSITIVE),
     Key("test", "box_width_diameters", "float", 20.0, "",
         "inner width of the shear box (3D: diameter of the ring), in mean outer element "
         "diameters 2(R̄ + δ)", AT_LEAST_EIGHT),
@@ -40,11 +50,20 @@ KEYS = kind_keys(
 
 RheometerTest = test_spec(
     "RheometerTest", KEYS,
-    "[test] of kind 'rheometer': a direct shear box under a servo-controlled piston.", __name__)
+    "[test] of kind 'rheometer': a direct shear box under a servo-controlled piston, or "
+    "loaded by gravity.", __name__)
 
 
 def check(t: dict, c: Checker) -> None:
-    """At least one stress and one rate; the travel must stay well inside the box."""
+    """At least one stress and one rate; the travel must stay well inside the box; under
+    gravity loading at least two diameters of sample below the shear plane."""
+    if c.ok("test.loading", "test.shear_plane_depth_diameters", "test.sample_height_diameters") \
+            and t["loading"] == "gravity" \
+            and t["shear_plane_depth_diameters"] > t["sample_height_diameters"] - 2.0:
+        c.problem("test.shear_plane_depth_diameters",
+                  f"{t['shear_plane_depth_diameters']:g} leaves less than two diameters of "
+                  f"sample below the shear plane (expected at most sample_height_diameters − 2 "
+                  f"= {t['sample_height_diameters'] - 2.0:g})")
     for name in ("normal_stresses_pa", "shear_rates_per_s"):
         if c.ok(f"test.{name}") and not t[name]:
             c.problem(f"test.{name}", "is empty (expected at least one value)")

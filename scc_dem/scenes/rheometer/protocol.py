@@ -54,14 +54,21 @@ class ShearProtocol(Operation):
     set, consolidation (from the second on: the prelude consolidated at the first), the
     rest ``settle_time_s``, then a ``ShearStage`` at each rate, back and forth on alternate
     stages. ``points``: the flow curve measured so far. ``piston_height(sim)`` gives the
-    sample height, ``energy(speed)`` the work the energy guard is to allow for a stage."""
+    sample height, ``energy(speed)`` the work the energy guard is to allow for a stage.
+
+    The gravity-loaded box (``gravity.py``) runs it without a servo: ``servo`` None, one
+    stress (``sigmas``: the layer's nominal effective weight, only a label for the fit),
+    ``upper`` the upper box alone and ``normal_stress_of`` measuring the plane's stress."""
 
     name = "shear_protocol"
     STATE = ("at", "points")
 
-    def __init__(self, test, servo: PistonServo, piston_height, energy, d_out: float,
-                 area: float, log=None):
+    def __init__(self, test, servo: PistonServo | None, piston_height, energy, d_out: float,
+                 area: float, log=None, sigmas=None, upper=("upper_box", "piston"),
+                 normal_stress_of=None):
         self.test, self.servo, self.log = test, servo, log
+        self.sigmas = list(sigmas) if sigmas is not None else list(test.normal_stresses_pa)
+        self.stage_walls = {"upper": tuple(upper), "normal_stress_of": normal_stress_of}
         self.piston_height, self.energy = piston_height, energy
         self.d_out, self.area = float(d_out), float(area)
         #: k: stress index, j: rate index, stage: stages done, step: "stress",
@@ -84,18 +91,20 @@ class ShearProtocol(Operation):
         super().load_state_dict(state)
         if "shear" not in state:
             raise ValueError(f"{self.name}: state lacks ['shear']")
-        self.shear = (ShearStage.resumed(self.servo, state["shear"], self._sim)
+        self.shear = (ShearStage.resumed(self.servo, state["shear"], self._sim,
+                                         **self.stage_walls)
                       if state["shear"] is not None else None)
 
     def run(self, sim, progress=None) -> list[dict]:
         """Run the protocol from where ``at`` says (the start, or a checkpoint's); returns
         the flow curve."""
         at, test = self.at, self.test
-        sigmas, rates = test.normal_stresses_pa, test.shear_rates_per_s
+        sigmas, rates = self.sigmas, test.shear_rates_per_s
         while at["k"] < len(sigmas):
             sigma = float(sigmas[at["k"]])
             if at["step"] == "stress":
-                self.servo.target = sigma
+                if self.servo is not None:
+                    self.servo.target = sigma
                 if at["k"] > 0:
                     at.update(step="consolidate", **new_consolidation(sim))
                 else:
@@ -123,7 +132,7 @@ class ShearProtocol(Operation):
         h = self.piston_height(sim)
         speed = rate * h * (1.0 if self.at["stage"] % 2 == 0 else -1.0)
         st = ShearStage(self.servo, speed, self.test.shear_travel_diameters * self.d_out,
-                        self.test.measure_fraction)
+                        self.test.measure_fraction, **self.stage_walls)
         st.attach(sim)
         sim.rearm_energy_guard()
         sim.allow_energy(self.energy(speed))

@@ -141,6 +141,9 @@ def yield_stress_at(fit: dict, sigma: float) -> float:
 
 def run(case: Case, log=None, progress=None) -> dict:
     """Run the rheometer; returns the result object (flow curve, fits, behaviour)."""
+    if case.test.loading == "gravity":
+        from .gravity import run as run_gravity_loaded
+        return run_gravity_loaded(case, log, progress)
     test, dim = case.test, case.simulation.dimension
     rng = np.random.default_rng(case.simulation.seed)
     d_out = mean_outer_diameter(case)
@@ -325,5 +328,7 @@ def end_time(case: Case) -> float:
     t = case.test
     n_p, rates = len(t.normal_stresses_pa), t.shear_rates_per_s
     travel_time = sum(t.shear_travel_diameters / (r * t.sample_height_diameters) for r in rates)
+    if t.loading == "gravity":      # the settling, then the stages (no consolidations)
+        return t.consolidation_time_s + 0.5 + travel_time
     return (n_p * (t.consolidation_time_s + t.settle_time_s + travel_time)
             + t.consolidation_time_s)

@@ -100,15 +100,20 @@ class ShearStage:
     signed) for ``travel`` (m); the mean shear and normal stresses over the last
     ``measure_fraction`` of the travel, and the velocity profile at the end. Not an
     attached operation of its own: ``ShearProtocol`` holds the stage underway and saves
-    its state (``state_dict``) in a checkpoint."""
+    its state (``state_dict``) in a checkpoint.
+
+    Without a piston (``servo`` None, the box loaded by gravity: ``gravity.py``) the upper
+    walls are the upper box alone and ``normal_stress_of(sim, impulse0, t0)`` gives the
+    normal stress on the shear plane over the window."""
 
     STATE = ("speed", "travel", "measure_fraction", "start", "measure_from", "end",
              "impulse_at_measure", "shear_stress", "normal_stress", "profile")
 
-    def __init__(self, servo: PistonServo, speed: float, travel: float, measure_fraction: float,
-                 upper=("upper_box", "piston")):
+    def __init__(self, servo: PistonServo | None, speed: float, travel: float,
+                 measure_fraction: float, upper=("upper_box", "piston"), normal_stress_of=None):
         self.servo, self.speed, self.travel = servo, float(speed), float(travel)
         self.measure_fraction, self.upper = float(measure_fraction), tuple(upper)
+        self.normal_stress_of = normal_stress_of
         self.start = self.measure_from = self.end = None
         self.impulse_at_measure = None
         self.shear_stress: float | None = None
@@ -118,7 +123,7 @@ class ShearStage:
     def _bind(self, sim) -> None:
         self._sim = sim
         self._upper = wall_rows(sim.walls, self.upper)
-        self._piston = wall_rows(sim.walls, ("piston",))
+        self._piston = wall_rows(sim.walls, ("piston",)) if self.servo is not None else []
 
     def attach(self, sim) -> None:
         """Start the stage now: the box moves, the measurement is scheduled."""
@@ -128,7 +133,8 @@ class ShearStage:
         self.end = self.start + duration
         self.measure_from = self.end - self.measure_fraction * duration
         set_wall_velocity(sim.walls, ("upper_box",), (self.speed, 0.0, 0.0))
-        self.servo.sideways = self.speed
+        if self.servo is not None:
+            self.servo.sideways = self.speed
         self._schedule(sim)
 
     def _schedule(self, sim) -> None:
@@ -144,10 +150,11 @@ class ShearStage:
         return out
 
     @classmethod
-    def resumed(cls, servo: PistonServo, state: dict, sim) -> "ShearStage":
+    def resumed(cls, servo: PistonServo | None, state: dict, sim, **kwargs) -> "ShearStage":
         """The stage of a checkpoint, underway in ``sim`` (its measurement scheduled again:
-        the restore drops it if it had begun)."""
-        st = cls(servo, state["speed"], state["travel"], state["measure_fraction"])
+        the restore drops it if it had begun); ``kwargs``: ``upper``, ``normal_stress_of``
+        as the stage was made with."""
+        st = cls(servo, state["speed"], state["travel"], state["measure_fraction"], **kwargs)
         for k in cls.STATE:
             setattr(st, k, copy.deepcopy(state[k]))
         if st.impulse_at_measure is not None:
@@ -164,10 +171,13 @@ class ShearStage:
         """At the end of the stage: mean stresses over the window, the velocity profile."""
         imp0, t0 = self.impulse_at_measure
         f_up = mean_wall_force(sim, self._upper, imp0[self._upper].sum(axis=0), t0)
-        f_p = mean_wall_force(sim, self._piston, imp0[self._piston].sum(axis=0), t0)
         direction = 1.0 if self.speed > 0 else -1.0
         self.shear_stress = float(direction * f_up[0] / area)
-        self.normal_stress = float(-f_p[2] / area)
+        if self.normal_stress_of is not None:
+            self.normal_stress = float(self.normal_stress_of(sim, imp0, t0))
+        else:
+            f_p = mean_wall_force(sim, self._piston, imp0[self._piston].sum(axis=0), t0)
+            self.normal_stress = float(-f_p[2] / area)
         st = sim.state
         z = st.position[:, -1]
         vx = st.velocity[:, 0] * direction / abs(self.speed)
@@ -178,4 +188,5 @@ class ShearStage:
         self.profile = {"z_m": (0.5 * (edges[1:] + edges[:-1])).tolist(),
                         "relative_velocity": mean.tolist()}
         set_wall_velocity(sim.walls, ("upper_box",), (0.0, 0.0, 0.0))
-        self.servo.sideways = 0.0
+        if self.servo is not None:
+            self.servo.sideways = 0.0
