@@ -90,7 +90,8 @@ def rows_of_result(res: dict, source: str) -> list[dict]:
     if kind == "rheometer" and res.get("loading") == "gravity":
         return [dict(base, test="rheometer_gravity", tau_pa=_num(q["shear_stress_pa"]),
                      sigma_pa=_num(q["normal_stress_pa"]),
-                     rate_per_s=_num(q["shear_rate_per_s"])) for q in res["flow_curve"]]
+                     rate_per_s=_num(q["shear_rate_per_s"]))
+                for q in res["flow_curve"] if not q.get("preshear")]
     return []
 
 

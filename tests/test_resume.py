@@ -375,7 +375,8 @@ def test_a_killed_rheometer_run_resumes_bit_identically(tmp_path, whole_rheomete
 #: the gravity-loaded box (scenes/rheometer/gravity.py): the same tiny box and stages, the
 #: prelude its settling under gravity with the paste's pressure on (0.4 s after the fall)
 GRAVITY_SETS = RHEO_SETS + ["--set", "test.loading=gravity",
-                            "--set", "test.shear_plane_depth_diameters=3"]
+                            "--set", "test.shear_plane_depth_diameters=3",
+                            "--set", "test.preshear_travel_diameters=1"]
 
 
 @pytest.fixture(scope="module")
@@ -384,15 +385,17 @@ def whole_gravity_box(tmp_path_factory):
     return out, _cli(out, case=RHEOMETER, sets=GRAVITY_SETS)
 
 
-@pytest.mark.parametrize("phase,after,measuring", [
-    ("prelude", 6, None),      # t = 0.18 s: settling under gravity, no run file yet
-    ("run", 3, True),          # t = 0.09 s: the first stage's measuring window
+@pytest.mark.parametrize("phase,after,j,measuring", [
+    ("prelude", 6, None, None),    # t = 0.18 s: settling under gravity, no run file yet
+    ("run", 2, -1, False),         # t = 0.06 s: the pre-shear (0.050–0.086 s), j = −1
+    ("run", 5, 0, True),           # t = 0.15 s: the first stage (0.086–0.159 s) measuring
 ])
 def test_a_killed_gravity_loaded_box_resumes_bit_identically(tmp_path, whole_gravity_box,
-                                                             phase, after, measuring):
+                                                             phase, after, j, measuring):
     from scc_dem.output.checkpoint import read_checkpoint
     whole_dir, whole = whole_gravity_box
-    assert whole["loading"] == "gravity" and len(whole["flow_curve"]) == 2
+    assert whole["loading"] == "gravity" and len(whole["flow_curve"]) == 3
+    assert whole["flow_curve"][0]["preshear"] and len(whole["bingham"]) == 1
     out = tmp_path / "killed"
     proc = _stop(RHEOMETER, GRAVITY_SETS, out, phase, after)
     assert proc.returncode == -9, proc.stderr
@@ -404,7 +407,7 @@ def test_a_killed_gravity_loaded_box_resumes_bit_identically(tmp_path, whole_gra
         assert "paste_pressure" in ck["scene"]["operations"]
     else:
         proto = ck["scene"]["operations"]["shear_protocol"]
-        assert proto["at"]["step"] == "shear"
+        assert proto["at"]["step"] == "shear" and proto["at"]["j"] == j
         assert (proto["shear"]["impulse_at_measure"] is not None) == measuring
         assert ck["scene"]["prelude"]["name"] == "gravity_settling"
     res = runner.invoke(app, ["run", RHEOMETER, *GRAVITY_SETS, "--set",

@@ -72,6 +72,13 @@ def test_a_stress_never_reached_is_not_judged(recwarn):
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
 
 
+def test_preshear_points_are_left_out_of_the_fits():
+    """A pre-shear point (the fresh sample's peak) is in the flow curve, not in the fit."""
+    pts = points(lambda s: 50.0, 10.0)
+    peak = dict(pts[0], shear_stress_pa=1e4, preshear=True)
+    assert fit_flow_curve([peak] + pts) == fit_flow_curve(pts)
+
+
 def test_one_rate_gives_the_stress_as_the_yield_stress():
     fit = fit_flow_curve(points(lambda s: 40.0, 0.0, sigmas=(300.0,), rates=(2.0,)))
     assert fit["bingham"][0]["yield_stress_pa"] == pytest.approx(40.0)
@@ -206,11 +213,15 @@ def test_gravity_loaded_box_carries_the_weight_less_the_paste_pressure(tmp_path)
     on, unlike in the piston's box): the plane's effective stress — the buoyant weight above
     it less what the upper box holds, from the walls' impulses — falls well below its value
     with the pressure off, and the box measures a positive strength either way."""
-    on = run_gravity_cell(tmp_path, "on")
+    on = run_gravity_cell(tmp_path, "on", ["--set", "test.preshear_travel_diameters=1"])
     off = run_gravity_cell(tmp_path, "off", ["--set", "paste.pressure_share=0"])
     assert on["loading"] == "gravity" and 0.85 < on["paste_pressure_share"] < 0.95
     assert off["paste_pressure_share"] == 0.0
-    q_on, q_off = on["flow_curve"][0], off["flow_curve"][0]
+    # the pre-shear is recorded first and left out of the fit
+    assert on["flow_curve"][0]["preshear"] and len(on["flow_curve"]) == 2
+    assert "preshear" not in off["flow_curve"][0] and len(off["flow_curve"]) == 1
+    q_on, q_off = on["flow_curve"][1], off["flow_curve"][0]
+    assert on["bingham"][0]["quasi_static_strength_pa"] == q_on["shear_stress_pa"]
     assert on["nominal_normal_stress_pa"] < 0.15 * off["nominal_normal_stress_pa"]
     assert 0.0 < q_on["normal_stress_pa"] < 0.5 * q_off["normal_stress_pa"]
     assert q_on["shear_stress_pa"] > 0.0 and q_off["shear_stress_pa"] > 0.0

@@ -36,6 +36,11 @@ KEYS = kind_keys(
     Key("test", "shear_travel_diameters", "float", 4.0, "",
         "how far the upper box travels at each rate, in mean outer diameters (alternate "
         "stages run back and forth, so the halves never part by more than this)", POSITIVE),
+    Key("test", "preshear_travel_diameters", "float", 0.0, "",
+        "a pre-shear at the highest rate over this travel (mean outer diameters) before the "
+        "flow curve at each normal stress, as rheometry pre-shears a sample: the first stage "
+        "of a fresh sample measures its peak, the flow curve its flowing strength; recorded "
+        "in flow_curve with preshear = true, left out of the fits (0: none)", NON_NEGATIVE),
     Key("test", "measure_fraction", "float", 0.5, "",
         "the last fraction of each stage's travel over which the stresses are averaged",
         OPEN_FRACTION),
@@ -67,8 +72,9 @@ def check(t: dict, c: Checker) -> None:
     for name in ("normal_stresses_pa", "shear_rates_per_s"):
         if c.ok(f"test.{name}") and not t[name]:
             c.problem(f"test.{name}", "is empty (expected at least one value)")
-    if c.ok("test.shear_travel_diameters", "test.box_width_diameters") \
-            and t["shear_travel_diameters"] > 0.3 * t["box_width_diameters"]:
-        c.problem("test.shear_travel_diameters",
-                  f"{t['shear_travel_diameters']:g} opens the box too far (expected at most "
-                  f"0.3 × box_width_diameters = {0.3 * t['box_width_diameters']:g})")
+    for name in ("shear_travel_diameters", "preshear_travel_diameters"):
+        if c.ok(f"test.{name}", "test.box_width_diameters") \
+                and t[name] > 0.3 * t["box_width_diameters"]:
+            c.problem(f"test.{name}",
+                      f"{t[name]:g} opens the box too far (expected at most "
+                      f"0.3 × box_width_diameters = {0.3 * t['box_width_diameters']:g})")

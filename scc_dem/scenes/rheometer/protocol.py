@@ -116,22 +116,26 @@ class ShearProtocol(Operation):
                 if at["until"] is None:
                     at["until"] = sim.time + test.settle_time_s
                 sim.run(until=at["until"], progress=progress)
-                at.update(step="shear", j=0, until=None)
+                # j = −1: the pre-shear stage at the highest rate, before the flow curve
+                at.update(step="shear", j=-1 if test.preshear_travel_diameters > 0 else 0,
+                          until=None)
             while at["j"] < len(rates):
-                rate = float(rates[at["j"]])
+                preshear = at["j"] < 0
+                rate = float(max(rates) if preshear else rates[at["j"]])
                 if self.shear is None:
-                    self._start_stage(sim, rate)
+                    self._start_stage(sim, rate, test.preshear_travel_diameters if preshear
+                                      else test.shear_travel_diameters)
                 sim.run(until=self.shear.end, progress=progress)
-                self._finish_stage(sim, sigma, rate)
+                self._finish_stage(sim, sigma, rate, preshear)
                 at["j"] += 1
                 at["stage"] += 1
             at.update(k=at["k"] + 1, j=0, step="stress")
         return self.points
 
-    def _start_stage(self, sim, rate: float) -> None:
+    def _start_stage(self, sim, rate: float, travel_diameters: float) -> None:
         h = self.piston_height(sim)
         speed = rate * h * (1.0 if self.at["stage"] % 2 == 0 else -1.0)
-        st = ShearStage(self.servo, speed, self.test.shear_travel_diameters * self.d_out,
+        st = ShearStage(self.servo, speed, travel_diameters * self.d_out,
                         self.test.measure_fraction, **self.stage_walls)
         st.attach(sim)
         sim.rearm_energy_guard()
@@ -139,15 +143,18 @@ class ShearProtocol(Operation):
         self.at["height"] = h
         self.shear = st
 
-    def _finish_stage(self, sim, sigma: float, rate: float) -> None:
+    def _finish_stage(self, sim, sigma: float, rate: float, preshear: bool = False) -> None:
         st, h = self.shear, self.at["height"]
         st.finish(sim, self.area, bins=max(4, int(round(h / self.d_out))))
-        self.points.append({"normal_stress_target_pa": sigma,
-                            "normal_stress_pa": st.normal_stress,
-                            "shear_rate_per_s": rate, "shear_speed_m_s": abs(st.speed),
-                            "sample_height_m": h, "shear_stress_pa": st.shear_stress,
-                            "velocity_profile": copy.deepcopy(st.profile)})
+        point = {"normal_stress_target_pa": sigma,
+                 "normal_stress_pa": st.normal_stress,
+                 "shear_rate_per_s": rate, "shear_speed_m_s": abs(st.speed),
+                 "sample_height_m": h, "shear_stress_pa": st.shear_stress,
+                 "velocity_profile": copy.deepcopy(st.profile)}
+        if preshear:
+            point["preshear"] = True       # kept in the flow curve, left out of the fits
+        self.points.append(point)
         if self.log:
             self.log(f"σ = {st.normal_stress:7.1f} Pa, γ̇ = {rate:g} 1/s: τ = "
-                     f"{st.shear_stress:7.2f} Pa")
+                     f"{st.shear_stress:7.2f} Pa" + (" (pre-shear)" if preshear else ""))
         self.shear = None

@@ -84,9 +84,12 @@ def mean_outer_diameter(case: Case) -> float:
 
 def fit_flow_curve(points: list[dict]) -> dict:
     """Bingham line per normal stress, and the pressure dependence of τ0 (module docstring).
-    ``points``: dicts with normal_stress_target_pa, shear_rate_per_s, shear_stress_pa."""
+    ``points``: dicts with normal_stress_target_pa, shear_rate_per_s, shear_stress_pa (a
+    point marked ``preshear`` is left out: it measures the sample's peak, not its flow)."""
     by_p: dict[float, list] = {}
     for q in points:
+        if q.get("preshear"):
+            continue
         by_p.setdefault(q["normal_stress_target_pa"], []).append(q)
     lines = []
     for p, qs in by_p.items():
@@ -328,6 +331,7 @@ def end_time(case: Case) -> float:
     t = case.test
     n_p, rates = len(t.normal_stresses_pa), t.shear_rates_per_s
     travel_time = sum(t.shear_travel_diameters / (r * t.sample_height_diameters) for r in rates)
+    travel_time += n_p * t.preshear_travel_diameters / (max(rates) * t.sample_height_diameters)
     if t.loading == "gravity":      # the settling, then the stages (no consolidations)
         return t.consolidation_time_s + 0.5 + travel_time
     return (n_p * (t.consolidation_time_s + t.settle_time_s + travel_time)
