@@ -86,13 +86,15 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         f_y *= p.wall_yield_share
         if f < 0.0:
             f *= p.wall_cohesion_share
-    kt = p.kt_ratio * k
-    film = p.viscosity * area / h if h > 0.0 else 0.0
+    inv_h = 1.0 / h if h > 0.0 else 0.0
+    film = p.viscosity * area * inv_h
     if wall:
         # the wall's slip layer has its own share of the film's viscosity
         # (paste.wall_film_share: a dampened funnel's layer is wetter than the paste)
         film *= p.wall_film_share
-    dashpot = p.tangential_damping * 2.0 * p.beta_core * math.sqrt(m_eff * kt)
+    # one square root serves both dashpots: √(m*·k_t) = √k_ratio·√(m*·k)
+    root = math.sqrt(m_eff * k)
+    dashpot = p.tangential_damping * 2.0 * p.beta_core * math.sqrt(p.kt_ratio) * root
     if wall and zone != ZONE_A:
         # off the cores the tangential spring is capped at the wall's share of F_y, and the
         # contact's dashpot (which damps that spring, it is not the paste's) goes with it; the
@@ -100,15 +102,15 @@ def bingham_interaction(p, s_n, h, r_star, area, m_eff, vn, bridge, wall):
         dashpot *= p.wall_yield_share
     ct = film + dashpot
     if zone == ZONE_A:
-        c = 2.0 * p.beta_core * math.sqrt(m_eff * k)
+        c = 2.0 * p.beta_core * root
         mu = p.mu_wall if wall else p.mu_core
         cap = f_y + mu * p.k_a * (-s_n)
     else:
         if p.viscosity > 0.0:
             # Reynolds squeeze film between the layers, evaluated at the layer thickness
-            c = 6.0 * math.pi * p.viscosity * r_star * r_star / h
+            c = 6.0 * math.pi * p.viscosity * r_star * r_star * inv_h
         else:
-            c = 2.0 * p.beta_paste * math.sqrt(m_eff * k)
+            c = 2.0 * p.beta_paste * root
         cap = f_y
     return f + c * vn, k, cap, ct, f_y, True, new
 

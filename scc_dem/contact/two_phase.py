@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 ZONE_A = 0
@@ -64,7 +65,8 @@ def two_phase_elastic_area(p, s_n, h, r_star, area, bridge):
         return f, k_b, ZONE_B, new
     if bridge == BRIDGE_INTACT:
         vb = 2.0 * math.pi * r_star * (0.5 * h) ** 2
-        s_rup = h + p.rupture_factor * vb ** (1.0 / 3.0)
+        # np.cbrt, not vb ** (1/3): a cube root costs a fraction of a general power
+        s_rup = h + p.rupture_factor * np.cbrt(vb)
         if s_n < s_rup:
             return -fb1 * (s_rup - s_n) / (s_rup - h), k_b, ZONE_C, BRIDGE_INTACT
     return 0.0, 0.0, ZONE_D, BRIDGE_NONE
