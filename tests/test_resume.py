@@ -181,6 +181,19 @@ def whole_slump(tmp_path_factory):
     return out, _cli(out)
 
 
+def _killed_checkpoint(case, sets, out: Path, phase: str, after: int, name: str):
+    """Kill a run of ``case`` after its ``after``-th checkpoint in ``phase`` (SIGKILL); the
+    run file's path and the checkpoint, checked to be of that phase (a run file only once
+    the prelude is over)."""
+    from scc_dem.output.checkpoint import read_checkpoint
+    proc = _stop(case, sets, out, phase, after)
+    assert proc.returncode == -9, proc.stderr
+    h5 = out / name
+    ck = read_checkpoint(checkpoint_path(h5))
+    assert ck["scene"]["phase"] == phase and partial_path(h5).exists() == (phase == "run")
+    return h5, ck
+
+
 def _same_run(whole_dir: Path, whole: dict, resumed: dict, h5: Path) -> None:
     """The resumed run is the uninterrupted one, bit for bit: result object, frames,
     observables."""
@@ -330,16 +343,11 @@ def whole_rheometer(tmp_path_factory):
 def test_a_killed_rheometer_run_resumes_bit_identically(tmp_path, whole_rheometer,
                                                         monkeypatch, phase, after, k, step,
                                                         measuring):
-    from scc_dem.output.checkpoint import read_checkpoint
     from scc_dem.scenes import checkpointing, prelude
     whole_dir, whole = whole_rheometer
     assert whole["ended_by"] == "protocol_done" and len(whole["flow_curve"]) == 4
     out = tmp_path / "killed"
-    proc = _stop(RHEOMETER, RHEO_SETS, out, phase, after)
-    assert proc.returncode == -9, proc.stderr
-    h5 = out / "rheometer_N3.h5"
-    ck = read_checkpoint(checkpoint_path(h5))
-    assert ck["scene"]["phase"] == phase and partial_path(h5).exists() == (phase == "run")
+    h5, ck = _killed_checkpoint(RHEOMETER, RHEO_SETS, out, phase, after, "rheometer_N3.h5")
     if phase == "prelude":
         assert ck["scene"]["prelude"]["state"]["step"] == step
         assert "piston_servo" in ck["scene"]["operations"]
@@ -392,16 +400,11 @@ def whole_gravity_box(tmp_path_factory):
 ])
 def test_a_killed_gravity_loaded_box_resumes_bit_identically(tmp_path, whole_gravity_box,
                                                              phase, after, j, measuring):
-    from scc_dem.output.checkpoint import read_checkpoint
     whole_dir, whole = whole_gravity_box
     assert whole["loading"] == "gravity" and len(whole["flow_curve"]) == 3
     assert whole["flow_curve"][0]["preshear"] and len(whole["bingham"]) == 1
     out = tmp_path / "killed"
-    proc = _stop(RHEOMETER, GRAVITY_SETS, out, phase, after)
-    assert proc.returncode == -9, proc.stderr
-    h5 = out / "rheometer_N3.h5"
-    ck = read_checkpoint(checkpoint_path(h5))
-    assert ck["scene"]["phase"] == phase and partial_path(h5).exists() == (phase == "run")
+    h5, ck = _killed_checkpoint(RHEOMETER, GRAVITY_SETS, out, phase, after, "rheometer_N3.h5")
     if phase == "prelude":
         assert ck["scene"]["prelude"]["state"]["step"] == "settle"
         assert "paste_pressure" in ck["scene"]["operations"]

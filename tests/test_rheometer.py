@@ -86,29 +86,33 @@ def test_one_rate_gives_the_stress_as_the_yield_stress():
     assert "behaviour" not in fit
 
 
-def run_cell(tmp_path, law, extra=()):
+def _invoke(args):
     from typer.testing import CliRunner
     from scc_dem.cli import app
-    args = ["run", "cases/rheometer_N3.toml", "--json", "--quiet",
-            "--set", f"simulation.contact_law={law}", "--set", f"output.directory={tmp_path}",
-            "--set", "test.box_width_diameters=12", "--set", "test.sample_height_diameters=10",
-            "--set", "test.shear_rates_per_s=[2.0]", "--set", "test.shear_travel_diameters=3",
-            "--set", "output.frame_interval_s=0", "--set", "paste.bond_alpha_0=1000",
-            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10",
-            # the film viscosity of the tests' cell (the default's 5 Pa·s squeezes so slowly
-            # that the tiny cell's servo reached 123 of its 1 000 Pa in the time it is given)
-            "--set", "paste.plastic_viscosity_pa_s=1", *extra]
-    res = CliRunner().invoke(app, args)
+    res = CliRunner().invoke(app, ["run", "cases/rheometer_N3.toml", "--json", "--quiet",
+                                   *[a for kv in args for a in ("--set", kv)]])
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)
+
+
+def run_cell(tmp_path, law, extra=()):
+    return _invoke([f"simulation.contact_law={law}", f"output.directory={tmp_path}",
+                    "test.box_width_diameters=12", "test.sample_height_diameters=10",
+                    "test.shear_rates_per_s=[2.0]", "test.shear_travel_diameters=3",
+                    "output.frame_interval_s=0", "paste.bond_alpha_0=1000",
+                    "paste.bond_alpha_1=10", "paste.yield_alpha=10",
+                    # the film viscosity of the tests' cell (the default's 5 Pa·s squeezes so
+                    # slowly that the tiny cell's servo reached 123 of its 1 000 Pa in the
+                    # time it is given)
+                    "paste.plastic_viscosity_pa_s=1", *extra])
 
 
 def test_shear_box_tells_the_frictional_law_from_the_yield_stress_law(tmp_path):
     """Same mix and paste, two laws: the paper's law (Coulomb on every contact) is frictional
     — its strength grows about in proportion to the normal stress — while the yield-stress
     law's strength barely grows."""
-    coulomb = run_cell(tmp_path, "two_phase", ["--set", "output.name=coulomb"])
-    bingham = run_cell(tmp_path, "two_phase_bingham", ["--set", "output.name=bingham"])
+    coulomb = run_cell(tmp_path, "two_phase", ["output.name=coulomb"])
+    bingham = run_cell(tmp_path, "two_phase_bingham", ["output.name=bingham"])
     assert coulomb["pressure_exponent"] > 0.6, coulomb["bingham"]
     assert bingham["pressure_exponent"] < 0.3, bingham["bingham"]
     for r in (coulomb, bingham):
@@ -180,32 +184,25 @@ def test_surface_height_is_the_median_of_the_columns_highest_tops():
     proud grain's (2D columns along x, 3D squares)."""
     import numpy as np
     from scc_dem.scenes.rheometer.gravity import surface_height
-    from scc_dem.scenes.rheometer.geometry import ShearBox
     r = 0.5
     xs = np.arange(10) + 0.5
     pos2 = np.array([(x, z) for x in xs for z in (0.5, 1.5, 2.5)])
     pos2 = np.vstack([pos2, [[4.5, 3.5]]])                    # the proud grain
     rad2 = np.full(len(pos2), r)
-    assert surface_height(pos2, rad2, ShearBox(2, 10.0, 5.0), 1.0) == pytest.approx(3.0)
+    assert surface_height(pos2, rad2, 1.0) == pytest.approx(3.0)
     pos3 = np.array([(x, y, z) for x in xs for y in xs for z in (0.5, 1.5)])
     pos3 = np.vstack([pos3, [[4.5, 4.5, 2.5], [5.5, 4.5, 2.5]]])
     rad3 = np.full(len(pos3), r)
-    assert surface_height(pos3, rad3, ShearBox(3, 10.0, 5.0), 1.0) == pytest.approx(2.0)
+    assert surface_height(pos3, rad3, 1.0) == pytest.approx(2.0)
 
 
 def run_gravity_cell(tmp_path, name, extra=()):
-    from typer.testing import CliRunner
-    from scc_dem.cli import app
-    args = ["run", "cases/rheometer_N3.toml", "--json", "--quiet", "--set", "test.loading=gravity",
-            "--set", f"output.directory={tmp_path}", "--set", f"output.name={name}",
-            "--set", "test.box_width_diameters=12", "--set", "test.sample_height_diameters=8",
-            "--set", "test.shear_plane_depth_diameters=3", "--set", "test.shear_rates_per_s=[2.0]",
-            "--set", "test.shear_travel_diameters=3", "--set", "output.frame_interval_s=0",
-            "--set", "paste.bond_alpha_1=10", "--set", "paste.yield_alpha=10",
-            "--set", "paste.plastic_viscosity_pa_s=1", *extra]
-    res = CliRunner().invoke(app, args)
-    assert res.exit_code == 0, res.output
-    return json.loads(res.stdout)
+    return _invoke(["test.loading=gravity", f"output.directory={tmp_path}", f"output.name={name}",
+                    "test.box_width_diameters=12", "test.sample_height_diameters=8",
+                    "test.shear_plane_depth_diameters=3", "test.shear_rates_per_s=[2.0]",
+                    "test.shear_travel_diameters=3", "output.frame_interval_s=0",
+                    "paste.bond_alpha_1=10", "paste.yield_alpha=10",
+                    "paste.plastic_viscosity_pa_s=1", *extra])
 
 
 def test_gravity_loaded_box_carries_the_weight_less_the_paste_pressure(tmp_path):
@@ -213,8 +210,8 @@ def test_gravity_loaded_box_carries_the_weight_less_the_paste_pressure(tmp_path)
     on, unlike in the piston's box): the plane's effective stress — the buoyant weight above
     it less what the upper box holds, from the walls' impulses — falls well below its value
     with the pressure off, and the box measures a positive strength either way."""
-    on = run_gravity_cell(tmp_path, "on", ["--set", "test.preshear_travel_diameters=1"])
-    off = run_gravity_cell(tmp_path, "off", ["--set", "paste.pressure_share=0"])
+    on = run_gravity_cell(tmp_path, "on", ["test.preshear_travel_diameters=1"])
+    off = run_gravity_cell(tmp_path, "off", ["paste.pressure_share=0"])
     assert on["loading"] == "gravity" and 0.85 < on["paste_pressure_share"] < 0.95
     assert off["paste_pressure_share"] == 0.0
     # the pre-shear is recorded first and left out of the fit

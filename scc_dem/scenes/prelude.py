@@ -73,9 +73,10 @@ class Prelude:
     def _phase(self) -> str | None:
         return checkpoint_phase(self._ck["scene"]) if self._ck is not None else None
 
-    def saved_outcome(self) -> PreludeOutcome | None:
+    def saved_outcome(self, log=None, what: str | None = None) -> PreludeOutcome | None:
         """The outcome a checkpoint of the recorded run holds (resuming past the prelude),
-        else None (a new run, a resume in the prelude, or a checkpoint without it)."""
+        else None (a new run, a resume in the prelude, or a checkpoint without it). With
+        ``log`` and ``what`` (the prelude's name for the user) a resume says so."""
         if self._phase() != "run":
             return None
         saved = self._ck["scene"].get("prelude")
@@ -83,6 +84,8 @@ class Prelude:
             return None
         arrays = {k[len(PREFIX):]: np.array(v) for k, v in self._ck["engine"].items()
                   if k.startswith(PREFIX)}
+        if log is not None and what:
+            log(f"resuming after {what} (from the checkpoint)")
         return PreludeOutcome(self.name, arrays, copy.deepcopy(saved.get("values", {})))
 
     def saved_state(self) -> dict | None:

@@ -36,8 +36,7 @@ from ...case import Case
 from ...errors import SccDemError
 from ...paste.coefficients import resolve_paste_coefficients
 from ...results import base_results
-from ..common import element_count, make_simulation, out_of_plane_thickness, sample_elements
-from ..filling import fill_container
+from ..common import make_simulation
 from ..prelude import Prelude, PreludeOutcome
 from ..recording import Recorder
 from .geometry import ShearBox
@@ -49,8 +48,7 @@ PRELUDE = "gravity_settling"
 UPPER = ("upper_box",)
 
 
-def surface_height(position: np.ndarray, outer_radius: np.ndarray, box: ShearBox,
-                   column: float) -> float:
+def surface_height(position: np.ndarray, outer_radius: np.ndarray, column: float) -> float:
     """Height of the sample's free surface, m: the median over columns ``column`` wide
     (2D: along x; 3D: squares inside the ring) of the highest element top in each — the
     rough surface's mean level, not its highest grain."""
@@ -69,25 +67,17 @@ def surface_height(position: np.ndarray, outer_radius: np.ndarray, box: ShearBox
 
 def run(case: Case, log=None, progress=None) -> dict:
     """Run the gravity-loaded box; returns the result object (flow curve, fit)."""
-    from .scene import KIND, RING_GAP, SLUMP_COLUMN_M, SETTLE_EXTRA_S, _Container, \
-        fit_flow_curve, mean_outer_diameter
+    from .scene import KIND, RING_GAP, SLUMP_COLUMN_M, SETTLE_EXTRA_S, filled_box, \
+        fit_flow_curve
     test, dim = case.test, case.simulation.dimension
     g = float(case.simulation.gravity_m_s2)
     if g <= 0.0:
         raise SccDemError(f"{case.source}: simulation.gravity_m_s2 = {g:g}: the rheometer's "
                           "gravity loading needs gravity (expected > 0)")
-    rng = np.random.default_rng(case.simulation.seed)
-    d_out = mean_outer_diameter(case)
-    width = test.box_width_diameters * d_out
-    height = test.sample_height_diameters * d_out
-    thickness = out_of_plane_thickness(case) if dim == 2 else None
-    probe = ShearBox(dim, width, height)
-    area = probe.area(thickness)
-    n = element_count(case, area * height if dim == 3 else width * height)
-    elements = sample_elements(case, n, rng)
-    positions, fill_top = fill_container(_Container(probe, height), elements, rng, dim, "close")
-    top = fill_top + 2.0 * float(elements.outer_radius.max())
-    box = ShearBox(dim, width, top)
+    fill = filled_box(case)
+    d_out, width, area, n = fill.d_out, fill.width, fill.area, fill.n
+    elements, positions, fill_top, box = fill.elements, fill.positions, fill.fill_top, fill.box
+    top = box.top
     beta = resolve_paste_coefficients(case).pressure_share
     mass = float(np.sum(elements.mass))
 
@@ -160,10 +150,8 @@ def _settled(case, box: ShearBox, positions, elements, fill_top: float, g: float
     ``surface_height_m``."""
     from .scene import SLUMP_COLUMN_M, mean_outer_diameter
     prelude = Prelude(case, PRELUDE)
-    saved = prelude.saved_outcome()
+    saved = prelude.saved_outcome(log, "the settling")
     if saved is not None:
-        if log:
-            log("resuming after the settling (from the checkpoint)")
         return saved
     sim = make_simulation(case, positions, elements, box.open_walls(),
                           sample_height=SLUMP_COLUMN_M, log=log)
@@ -172,7 +160,7 @@ def _settled(case, box: ShearBox, positions, elements, fill_top: float, g: float
     sim.run(until=at["until"], progress=checkpointing)
     prelude.finish()
     st = sim.state
-    surface = surface_height(st.position, st.outer_radius, box, mean_outer_diameter(case))
+    surface = surface_height(st.position, st.outer_radius, mean_outer_diameter(case))
     return PreludeOutcome(PRELUDE, {"position": st.position.copy(),
                                     "velocity": st.velocity.copy()},
                           {"surface_height_m": surface})

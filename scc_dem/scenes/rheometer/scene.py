@@ -25,6 +25,7 @@ bit.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -142,11 +143,23 @@ def yield_stress_at(fit: dict, sigma: float) -> float:
     return fit["bingham"][0]["quasi_static_strength_pa"]
 
 
-def run(case: Case, log=None, progress=None) -> dict:
-    """Run the rheometer; returns the result object (flow curve, fits, behaviour)."""
-    if case.test.loading == "gravity":
-        from .gravity import run as run_gravity_loaded
-        return run_gravity_loaded(case, log, progress)
+@dataclass
+class BoxFill:
+    """The shear box's sample as poured: sizes (m), the elements and where they fell."""
+    d_out: float            # mean outer element diameter
+    width: float            # box width (3D: ring diameter)
+    area: float             # cross-section (2D: width × disc thickness)
+    n: int
+    elements: object        # common.Elements
+    positions: np.ndarray
+    fill_top: float         # the poured sample's top
+    box: ShearBox           # walls 2 largest outer radii above it
+
+
+def filled_box(case: Case) -> BoxFill:
+    """The mix's element count for the box's volume of sample (``sample_height_diameters``),
+    poured (``filling``) from the case's seed: the piston's and the gravity-loaded box's
+    common start."""
     test, dim = case.test, case.simulation.dimension
     rng = np.random.default_rng(case.simulation.seed)
     d_out = mean_outer_diameter(case)
@@ -159,7 +172,19 @@ def run(case: Case, log=None, progress=None) -> dict:
     elements = sample_elements(case, n, rng)
     positions, fill_top = fill_container(_Container(probe, height), elements, rng, dim, "close")
     top = fill_top + 2.0 * float(elements.outer_radius.max())
-    box = ShearBox(dim, width, top)
+    return BoxFill(d_out, width, area, n, elements, positions, fill_top, ShearBox(dim, width, top))
+
+
+def run(case: Case, log=None, progress=None) -> dict:
+    """Run the rheometer; returns the result object (flow curve, fits, behaviour)."""
+    if case.test.loading == "gravity":
+        from .gravity import run as run_gravity_loaded
+        return run_gravity_loaded(case, log, progress)
+    test, dim = case.test, case.simulation.dimension
+    fill = filled_box(case)
+    d_out, width, area, n = fill.d_out, fill.width, fill.area, fill.n
+    elements, positions, fill_top, top, box = (fill.elements, fill.positions, fill.fill_top,
+                                               fill.box.top, fill.box)
     sigma_max = max(test.normal_stresses_pa)
     rho = case.mix_result.mixture_density_kg_m3
     # k_A: the slump's rule (the weight of the Abrams cone's 300 mm column), so that the cell
@@ -225,10 +250,8 @@ def _consolidated(case, box: ShearBox, positions, elements, fill_top: float,
     gravity at the first normal stress. Its outcome (a ``PreludeOutcome``): the packing
     (position, velocity), ``piston_height_m`` and ``normal_stress_pa``."""
     prelude = Prelude(case, PRELUDE)
-    saved = prelude.saved_outcome()
+    saved = prelude.saved_outcome(log, "the consolidation")
     if saved is not None:
-        if log:
-            log("resuming after the consolidation (from the checkpoint)")
         return saved
     g = case.simulation.gravity_m_s2 if case.simulation.gravity_m_s2 > 0 else 9.81
     sim = make_simulation(case, positions, elements, box.consolidation_walls(box.top),
