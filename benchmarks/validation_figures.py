@@ -255,13 +255,14 @@ def plots(rows, out: Path, rho: float) -> list[Path]:
     an = analytic(rows, rho)
     if an:
         fig, ax = plt.subplots(figsize=(4.8, 4.2))
-        for rate in sorted({a["rate"] for a in an}):
+        for k, rate in enumerate(sorted({a["rate"] for a in an})):
             aa = [a for a in an if a["rate"] == rate]
+            offset = (4, -8 - 8 * k)     # the rates' labels apart
             ax.errorbar([a["d_rc"] for a in aa], [a["d"] for a in aa], yerr=[a["d_sd"] for a in aa],
                         fmt="^", capsize=3, label=f"τ at γ̇ = {rate:g} /s")
             for a in aa:
                 ax.annotate(a["paste"], (a["d_rc"], a["d"]), fontsize=7,
-                            textcoords="offset points", xytext=(4, -8))
+                            textcoords="offset points", xytext=offset)
         lo = 0.9 * min(min(a["d_rc"] for a in an), min(a["d"] for a in an))
         hi = 1.1 * max(max(a["d_rc"] for a in an), max(a["d"] for a in an))
         ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
