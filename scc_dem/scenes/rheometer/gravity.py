@@ -16,8 +16,10 @@ sample: what Roussel–Coussot's spread needs, τ0 of the material as it sits in
 2. The settled surface (the median, over columns one mean diameter wide, of the highest
    element top) sets the shear plane ``shear_plane_depth_diameters`` below it; the box
    splits there (halves ``RING_GAP`` smallest outer radii apart).
-3. For each rate γ̇ of ``shear_rates_per_s`` the upper box moves at V = γ̇·H (H the
-   surface's height) for ``shear_travel_diameters``, back and forth on alternate stages;
+3. After the pre-shear (``preshear_travel_diameters`` at the highest rate, if any: a fresh
+   sample's first stage reads its peak), for each rate γ̇ of ``shear_rates_per_s`` the upper
+   box moves at V = γ̇·H (H the surface's height) for ``shear_travel_diameters``, back and
+   forth on alternate stages;
    over the last ``measure_fraction`` of the travel τ = F_x(upper box)/A and the plane's
    effective normal stress σ' = ((1 − β)·g·M_above − F_z(upper box))/A are averaged — the
    buoyant weight of the elements above the plane (β the paste's share of the weight)
