@@ -116,8 +116,7 @@ def resolve_paste_coefficients(case) -> PasteCoefficients:
     share = p.pressure_share
     if share is None:
         share = case.mix_result.paste_weight_share if d.pressure_from_mix else 0.0
-    piston_cell = case.test.kind == "rheometer" and \
-        getattr(case.test, "loading", "piston") == "piston"
+    piston_cell = case.test.kind == "rheometer" and case.test.loading == "piston"
     if law == "hooke" or piston_cell:
         # the Hooke benchmark has no paste; the rheometer's piston loads the contacts, so it
         # measures the strength against the effective pressure (docs/model.md §6b)

@@ -60,41 +60,27 @@ class ShearBox:
             r = 0.5 * self.width
             walls.add(name, ConeFrustum(self.centre(), r, r, z0, z1 - z0))
 
-    def _floor_and_piston(self, walls: WallSet, piston_z: float) -> None:
+    def _floor_and_piston(self, walls: WallSet, piston_z: float | None) -> None:
+        """The floor, and the piston at ``piston_z`` unless it is None (the box loaded by
+        gravity has no piston: the sample's surface is free)."""
         d = self.dimension
         up = (0.0,) * (d - 1) + (1.0,)
         down = (0.0,) * (d - 1) + (-1.0,)
         walls.add("floor", Plane((0.0,) * d, up))
-        walls.add("piston", Plane((0.0,) * (d - 1) + (piston_z,), down))
+        if piston_z is not None:
+            walls.add("piston", Plane((0.0,) * (d - 1) + (piston_z,), down))
 
-    def consolidation_walls(self, piston_z: float) -> WallSet:
+    def consolidation_walls(self, piston_z: float | None) -> WallSet:
         walls = WallSet(self.dimension)
         self._floor_and_piston(walls, piston_z)
         self._side(walls, "box", 0.0, self.top)
         return walls
 
-    def open_walls(self) -> WallSet:
-        """The box of one piece without a piston: floor and sides (the gravity-loaded box)."""
-        walls = WallSet(self.dimension)
-        d = self.dimension
-        walls.add("floor", Plane((0.0,) * d, (0.0,) * (d - 1) + (1.0,)))
-        self._side(walls, "box", 0.0, self.top)
-        return walls
-
-    def open_shear_walls(self, split_z: float, gap: float = 0.0) -> WallSet:
-        """The split box without a piston (the gravity-loaded box): floor, lower and upper
-        halves ``gap`` apart at ``split_z``; the sample's surface is free."""
-        walls = WallSet(self.dimension)
-        d = self.dimension
-        walls.add("floor", Plane((0.0,) * d, (0.0,) * (d - 1) + (1.0,)))
-        self._side(walls, "lower_box", 0.0, split_z - 0.5 * gap)
-        self._side(walls, "upper_box", split_z + 0.5 * gap, self.top)
-        return walls
-
-    def shear_walls(self, split_z: float, piston_z: float, gap: float = 0.0) -> WallSet:
+    def shear_walls(self, split_z: float, piston_z: float | None, gap: float = 0.0) -> WallSet:
         """The split box: halves ``gap`` (m) apart at ``split_z``, as the rings of a
         laboratory shear box are set a little apart, so that no element is cut between the
-        two rims (the gap is kept narrower than the smallest element)."""
+        two rims (the gap is kept narrower than the smallest element). ``piston_z`` None: no
+        piston (the gravity-loaded box)."""
         walls = WallSet(self.dimension)
         self._floor_and_piston(walls, piston_z)
         self._side(walls, "lower_box", 0.0, split_z - 0.5 * gap)

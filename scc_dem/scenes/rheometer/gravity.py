@@ -83,7 +83,7 @@ def run(case: Case, log=None, progress=None) -> dict:
     beta = resolve_paste_coefficients(case).pressure_share
     mass = float(np.sum(elements.mass))
 
-    settled = _settled(case, box, positions, elements, fill_top, g,
+    settled = _settled(case, box, positions, elements, d_out,
                        math.sqrt(2.0 * fill_top / g) + SETTLE_EXTRA_S + test.consolidation_time_s,
                        log, progress)
     position = np.array(settled.arrays["position"], float)
@@ -103,7 +103,7 @@ def run(case: Case, log=None, progress=None) -> dict:
             f"{n} elements, the paste carries {beta:.3f} of the weight")
 
     sim = make_simulation(case, position, elements,
-                          box.open_shear_walls(split, RING_GAP * float(elements.outer_radius.min())),
+                          box.shear_walls(split, None, RING_GAP * float(elements.outer_radius.min())),
                           sample_height=SLUMP_COLUMN_M)
     sim.state.velocity[:] = settled.arrays["velocity"]
     upper = wall_rows(sim.walls, UPPER)
@@ -145,24 +145,24 @@ def run(case: Case, log=None, progress=None) -> dict:
     return res
 
 
-def _settled(case, box: ShearBox, positions, elements, fill_top: float, g: float,
-             until: float, log, progress) -> PreludeOutcome:
+def _settled(case, box: ShearBox, positions, elements, d_out: float, until: float, log,
+             progress) -> PreludeOutcome:
     """The prelude: the fill settles under gravity with the paste's pressure on in the box
     of one piece, until ``until`` (s). Its outcome: the packing (position, velocity) and
-    ``surface_height_m``."""
-    from .scene import SLUMP_COLUMN_M, mean_outer_diameter
+    ``surface_height_m`` (columns ``d_out``, the mean outer diameter, wide)."""
+    from .scene import SLUMP_COLUMN_M
     prelude = Prelude(case, PRELUDE)
     saved = prelude.saved_outcome(log, "the settling")
     if saved is not None:
         return saved
-    sim = make_simulation(case, positions, elements, box.open_walls(),
+    sim = make_simulation(case, positions, elements, box.consolidation_walls(None),
                           sample_height=SLUMP_COLUMN_M, log=log)
     at = prelude.saved_state() or {"step": "settle", "until": until}
     checkpointing = prelude.start(sim, at, progress)
     sim.run(until=at["until"], progress=checkpointing)
     prelude.finish()
     st = sim.state
-    surface = surface_height(st.position, st.outer_radius, mean_outer_diameter(case))
+    surface = surface_height(st.position, st.outer_radius, d_out)
     return PreludeOutcome(PRELUDE, {"position": st.position.copy(),
                                     "velocity": st.velocity.copy()},
                           {"surface_height_m": surface})

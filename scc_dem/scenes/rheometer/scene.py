@@ -352,9 +352,11 @@ def _split(case, position, velocity, box: ShearBox, piston_z: float, elements, s
 def end_time(case: Case) -> float:
     """A rough upper bound of the simulated time, s (for the progress bar)."""
     t = case.test
-    n_p, rates = len(t.normal_stresses_pa), t.shear_rates_per_s
+    rates = t.shear_rates_per_s
+    # the gravity-loaded box has one stress: its layer's weight (normal_stresses_pa unused)
+    n_p = 1 if t.loading == "gravity" else len(t.normal_stresses_pa)
     travel_time = sum(t.shear_travel_diameters / (r * t.sample_height_diameters) for r in rates)
-    travel_time += n_p * t.preshear_travel_diameters / (max(rates) * t.sample_height_diameters)
+    travel_time += t.preshear_travel_diameters / (max(rates) * t.sample_height_diameters)
     if t.loading == "gravity":      # the settling, then the stages (no consolidations)
         return t.consolidation_time_s + 0.5 + travel_time
     return (n_p * (t.consolidation_time_s + t.settle_time_s + travel_time)
