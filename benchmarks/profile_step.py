@@ -19,13 +19,19 @@ reach). ``--markdown`` prints the table as markdown (docs/performance.md).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-from numba import njit
+# The profile is of one thread (the per-phase timing drives the kernels one call at a time
+# from Python): with more threads in Numba's pool, its OpenMP workers spin between those
+# calls and take the machine's second core (measured: a second thread at 60 % of a core).
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from numba import njit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -97,6 +103,9 @@ class Profile:
         self.pairs = []          # (elements, listed, core, paste)
         self.n = 0
         self.warm = False
+        # per Simulation (a scene's prelude runs its own, one per settling pass, before the
+        # run's): [first seen order, elements at the first run() call, steps, wall s]
+        self.sims = {}
 
     def timed_advance(self, n_steps, law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                       inertia, force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
@@ -211,10 +220,18 @@ class Profile:
 
             def wrapped(self, *a, _orig=orig, _key=key, **k):
                 t0 = time.perf_counter()
+                step0 = self.step
+                if _key == "run" and id(self) not in prof.sims:
+                    prof.sims[id(self)] = [len(prof.sims), int(self.state.n), 0, 0.0]
                 try:
                     return _orig(self, *a, **k)
                 finally:
-                    prof.t[_key] += time.perf_counter() - t0
+                    dt_wall = time.perf_counter() - t0
+                    prof.t[_key] += dt_wall
+                    if _key == "run":
+                        rec = prof.sims[id(self)]
+                        rec[2] += self.step - step0
+                        rec[3] += dt_wall
             setattr(S.Simulation, name, wrapped)
 
 
@@ -268,6 +285,19 @@ def table(r: dict, markdown: bool) -> str:
     for name, v in rows:
         lines.append(f"| {name} | {v:.2f} | {v / total:.1%} |" if markdown
                      else f"{name:40s} {v:8.2f} {v / total:6.1%}")
+    if len(prof.sims) > 1:
+        # a scene with a prelude (the brim-full fill's settling passes): each simulation's
+        # share, so the fill and the test itself are seen apart
+        lines.append("")
+        lines.append("| simulation | elements at its start | steps | wall s (in run()) | share |"
+                     if markdown else f"{'simulation':40s} {'elements':>8} {'steps':>9} {'s':>8} {'share':>6}")
+        if markdown:
+            lines.append("|---|---:|---:|---:|---:|")
+        recs = sorted(prof.sims.values())
+        for k, (order, n0, st, w) in enumerate(recs):
+            name = "the run" if k == len(recs) - 1 else f"prelude pass {k + 1}"
+            lines.append(f"| {name} | {n0} | {st} | {w:.1f} | {w / total:.1%} |" if markdown
+                         else f"{name:40s} {n0:8d} {st:9d} {w:8.1f} {w / total:6.1%}")
     lines.append("")
     lines.append(f"inside the chunks (sampled: {prof.steps['sampled']} steps in every "
                  f"{prof.sample}th chunk):")
