@@ -104,8 +104,9 @@ class Profile:
         self.n = 0
         self.warm = False
         # per Simulation (a scene's prelude runs its own, one per settling pass, before the
-        # run's): [first seen order, elements at the first run() call, steps, wall s]
-        self.sims = {}
+        # run's): [order, elements at its first run() call, steps, wall s], kept on the
+        # instance too (an id() could be reused once a finished pass is collected)
+        self.sims = []
 
     def timed_advance(self, n_steps, law_tag, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass,
                       inertia, force, torque, nb_start, nb_j, hist_t, hist_r, hist_b,
@@ -220,18 +221,20 @@ class Profile:
 
             def wrapped(self, *a, _orig=orig, _key=key, **k):
                 t0 = time.perf_counter()
-                step0 = self.step
-                if _key == "run" and id(self) not in prof.sims:
-                    prof.sims[id(self)] = [len(prof.sims), int(self.state.n), 0, 0.0]
+                step0, warm0 = self.step, prof.t["warm-up"]
+                if _key == "run" and getattr(self, "_profile_record", None) is None:
+                    self._profile_record = [len(prof.sims), int(self.state.n), 0, 0.0]
+                    prof.sims.append(self._profile_record)
                 try:
                     return _orig(self, *a, **k)
                 finally:
                     dt_wall = time.perf_counter() - t0
                     prof.t[_key] += dt_wall
                     if _key == "run":
-                        rec = prof.sims[id(self)]
+                        rec = self._profile_record
                         rec[2] += self.step - step0
-                        rec[3] += dt_wall
+                        # the profiler's own compilation is not the simulation's
+                        rec[3] += dt_wall - (prof.t["warm-up"] - warm0)
             setattr(S.Simulation, name, wrapped)
 
 
@@ -293,7 +296,7 @@ def table(r: dict, markdown: bool) -> str:
                      if markdown else f"{'simulation':40s} {'elements':>8} {'steps':>9} {'s':>8} {'share':>6}")
         if markdown:
             lines.append("|---|---:|---:|---:|---:|")
-        recs = sorted(prof.sims.values())
+        recs = prof.sims
         for k, (order, n0, st, w) in enumerate(recs):
             name = "the run" if k == len(recs) - 1 else f"prelude pass {k + 1}"
             lines.append(f"| {name} | {n0} | {st} | {w:.1f} | {w / total:.1%} |" if markdown
