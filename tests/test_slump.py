@@ -337,3 +337,18 @@ def test_the_brim_full_cone_is_at_the_brim_when_lifted_and_does_not_spring_up(tm
     assert after.sum() >= 5
     assert 1e3 * float(np.max(h[after])) <= brim + 1.5 * d_out_mm
     assert case.test.cone_height_mm == brim
+
+
+def test_a_fill_that_does_not_reach_the_brim_stops_with_an_error_and_writes_nothing(tmp_path):
+    """Too little poured (the 2D small cone settles below its brim at 1.5 ×): nothing to
+    strike off, so the run stops naming test.overfill instead of scaling the masses of a
+    container that is not full."""
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["run", str(SMALL), "--json", "--set", f"output.directory={out}",
+                            "--set", "test.overfill=1.05"])
+    assert r.exit_code != 0
+    assert "test.overfill" in r.output and "below the brim" in r.output
+    assert "Traceback" not in r.output
+    assert not out.exists() or not any(out.iterdir())
+    # the default pours enough
+    assert slump.overfill_of(case_with()) == 2.0

@@ -357,3 +357,23 @@ def test_the_brim_full_funnel_is_at_the_brim_when_the_gate_opens_and_stays_there
     assert len(tops) >= 5
     # 0.05 s after the opening the fill's top has not risen (before the passes: 175 mm)
     assert max(tops) <= brim + d_out
+
+
+def test_the_3d_funnel_pours_less_than_the_2d_one_unless_told(tmp_path):
+    """The brim-full fill pours test.overfill × the mix's count: by default 2 × in 2D and
+    1.4 × in 3D (the 3D funnels keep 0.87–0.93 × the count; scenes/vfunnel/scene.py)."""
+    from scc_dem.errors import CaseError
+    from scc_dem.scenes.common import element_count
+
+    assert vfunnel.overfill(small_case(tmp_path)) == 2.0
+    three = small_case(tmp_path, "simulation.dimension=3")
+    assert vfunnel.overfill(three) == vfunnel.OVERFILL_3D == 1.4
+    told = small_case(tmp_path, "simulation.dimension=3", "test.overfill=1.7")
+    assert vfunnel.overfill(told) == 1.7
+    geom = vfunnel_geometry.FunnelGeometry(three)
+    elements, *_ = vfunnel_geometry.fill(three, geom, np.random.default_rng(1),
+                                         overfill=vfunnel.overfill(three))
+    n = element_count(three, geom.measure(geom.fill_height))
+    assert len(elements.radius) == round(1.4 * n)
+    with pytest.raises(CaseError, match="test.overfill"):
+        small_case(tmp_path, "test.overfill=1")

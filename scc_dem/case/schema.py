@@ -34,6 +34,7 @@ AT_LEAST_ONE = Check("≥ 1", lambda v: v >= 1)
 ANGLE = Check("0 … 90", lambda v: 0 <= v <= 90)
 NAME = Check("a non-empty name without '/'", lambda v: bool(v) and "/" not in v and "\\" not in v)
 NON_EMPTY = Check("a non-empty string", lambda v: bool(v))
+OVERFILL_RANGE = Check("> 1 and ≤ 4", lambda v: 1 < v <= 4)
 
 
 @dataclass(frozen=True)

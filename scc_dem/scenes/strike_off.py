@@ -49,12 +49,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SccDemError
 from .common import Elements, make_simulation, out_of_plane_thickness
 from .prelude import Prelude, PreludeOutcome
 
-#: How many times the mix's element count for the container's volume is poured in: the
-#: elements pack denser than the mix's grains (their paste layers interpenetrate and carry
-#: no void paste), 1.5× settled below the brim of the small 2D cone.
+#: How many times the mix's element count for the container's volume is poured in, unless
+#: the scene or ``test.overfill`` says otherwise: the elements pack denser than the mix's
+#: grains (their paste layers interpenetrate and carry no void paste), 1.5× settled below
+#: the brim of the small 2D cone; the 2D funnels keep 1.37× the mix's count, the 3D cones
+#: and funnels 0.87–1.03× (a scene may pour less where it measured that it may:
+#: vfunnel.scene.OVERFILL_3D).
 OVERFILL = 2.0
 #: Element masses are scaled only within these bounds (outside them the fill is reported as
 #: too loose or too dense instead of being forced to ρ·V).
@@ -176,6 +180,13 @@ def settle_and_strike_off(case, positions, elements: Elements, walls, brim: floa
         st = sim.state
         z = st.position[:, -1]
         top = float(np.max(z + st.outer_radius))
+        if watch["pass"] == 1 and top < brim:
+            # nothing to strike off: the masses would be scaled up to ρ·V in a container
+            # that is not full, and the slump or discharge measured from a brim never reached
+            raise SccDemError(
+                f"{case.source}: test.overfill: the settled fill's top "
+                f"({top * 1e3:.1f} mm) stands below the brim ({brim * 1e3:.1f} mm) after "
+                f"{sim.time:.2f} s (expected above it: pour more)")
         keep = z <= brim
         kept = Elements(st.radius[keep].copy(), st.layer[keep].copy(), st.mass[keep].copy())
         mass = float(np.sum(kept.mass))
@@ -229,6 +240,13 @@ def _settle(sim, watch: dict, checkpointing) -> None:
             break
         watch["watching"] = True
         watch["until"] = sim.time + 0.5 * REST_HOLD_S
+
+
+def overfill(case, default: float = OVERFILL) -> float:
+    """How many times the mix's count a brim-full fill pours: ``test.overfill`` when given,
+    else the scene's ``default``."""
+    given = getattr(case.test, "overfill", None)
+    return float(given) if given is not None else float(default)
 
 
 def wants_strike_off(case) -> bool:

@@ -18,7 +18,8 @@ import numpy as np
 from ...case import Case
 from ...results import base_results
 from ..common import make_simulation
-from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_off, wants_strike_off
+from ..strike_off import overfill as overfill_of, reference_mass, restart, settle_and_strike_off, \
+    wants_strike_off
 from ..filling import fill_scene
 from ..recording import Recorder
 from .geometry import ConeGeometry, fill, settled_height_estimate
@@ -40,7 +41,7 @@ def run(case: Case, log=None, progress=None) -> dict:
     seed = case.simulation.seed
     geom = ConeGeometry(case)
     brim = wants_strike_off(case)
-    overfill = OVERFILL if brim else 1.0
+    overfill = overfill_of(case) if brim else 1.0
     elements, pos, hopper_top, walls = fill_scene(
         case, geom, lambda c, g, rng: fill(c, g, rng, overfill=overfill))
     has_hopper = "hopper" in walls.names

@@ -23,13 +23,28 @@ from ...errors import SccDemError
 from ...results import base_results
 from ..common import make_simulation, scale
 from ..filling import fill_scene
-from ..strike_off import OVERFILL, reference_mass, restart, settle_and_strike_off, wants_strike_off
+from ..strike_off import OVERFILL, overfill as overfill_of, reference_mass, restart, settle_and_strike_off, \
+    wants_strike_off
 from .geometry import FunnelGeometry, fill
 from .measurements import beverloo_rate, outlet_clear, steady_discharge_rate, vf_class, verdict
 from .recording import FunnelRecorder
 from .schedule import DischargeMonitor, GateOpening, removal_level
 
 KIND = "vfunnel"
+#: The 3D funnel's overfill (the mix's count × this, ``test.overfill`` unless given): the 3D
+#: funnels at s = 6 kept 0.87–0.93 × the mix's count after 2 × was poured, so the first
+#: settling pass carried twice the sample it keeps and was 55–64 % of a run's wall time
+#: (docs/performance.md, "The V-funnel, fill and discharge"). With 1.4 × the first pass keeps
+#: 0.6 % fewer elements and the final sample within 0.4 % of the count and 0.3 % of the
+#: mass factor at 2 × (s = 12, N4, seed 1; docs/vfunnel.md), for 0.7 × its elements. The 2D
+#: funnels keep 1.37 × and pour OVERFILL (2 ×).
+OVERFILL_3D = 1.4
+
+
+def overfill(case: Case) -> float:
+    """How many times the mix's count the brim-full fill pours: ``test.overfill``, else
+    OVERFILL_3D in 3D and the cone's OVERFILL in 2D."""
+    return overfill_of(case, OVERFILL_3D if case.simulation.dimension == 3 else OVERFILL)
 
 
 def end_time(case: Case) -> float:
@@ -50,9 +65,9 @@ def run(case: Case, log=None, progress=None) -> dict:
     seed = case.simulation.seed
     geom = FunnelGeometry(case)
     brim = wants_strike_off(case)
-    overfill = OVERFILL if brim else 1.0
+    poured = overfill(case) if brim else 1.0
     elements, pos, hopper_top, walls = fill_scene(
-        case, geom, lambda c, g, rng: fill(c, g, rng, overfill=overfill))
+        case, geom, lambda c, g, rng: fill(c, g, rng, overfill=poured))
     has_hopper = "hopper" in walls.names
     sample_height = max(geom.fill_height, float(np.max(pos[:, -1] + elements.outer_radius)))
     struck, gate_at = None, test.rest_time_s
