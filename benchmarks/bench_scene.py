@@ -51,6 +51,8 @@ def main(argv=None) -> int:
     ap.add_argument("--real-time", type=float, default=4.0,
                     help="simulated s of the paper's 3D run: fill 1 + lift 2 + flow ~1")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON (scene, threads, "
+                    "elements, steps, wall_s, particle_steps_per_s, ratio_to_settle)")
     args = ap.parse_args(argv)
     threads = [int(t) for t in args.threads.split(",") if t]
     dims = {int(d) for d in args.dims.split(",") if d}
@@ -88,6 +90,15 @@ def main(argv=None) -> int:
                 f"{r['wall_time_s'] / max(r['simulated_time_s'], 1e-12):.0f}",
                 f"{pss / settle[row['threads']]:.2f}"]
         print(("| " + " | ".join(vals) + " |") if args.markdown else " | ".join(vals))
+    if args.json:
+        import json
+        Path(args.json).write_text(json.dumps([
+            {"scene": row["scene"], "threads": row["threads"], "elements": row["r"]["elements"],
+             "steps": row["r"]["steps"], "wall_s": row["r"]["wall_time_s"],
+             "simulated_s": row["r"]["simulated_time_s"],
+             "particle_steps_per_s": row["r"]["particle_steps_per_s"],
+             "ratio_to_settle": row["r"]["particle_steps_per_s"] / settle[row["threads"]]}
+            for row in rows], indent=1))
     dt2 = [row["r"]["time_step_s"] for row in rows if "2D" in row["scene"]]
     for row in rows:
         if "3D" not in row["scene"] or not dt2:

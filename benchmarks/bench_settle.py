@@ -246,15 +246,25 @@ def main(argv=None) -> int:
     ap.add_argument("--size-steps", type=int, default=500)
     ap.add_argument("--no-compare", action="store_true", help="only the scaling table")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--json", metavar="FILE", help="also write the rows (comparison, scaling) "
+                    "as JSON, for benchmarks/performance_report.py's targets")
     args = ap.parse_args(argv)
     args.threads = [int(t) for t in args.threads.split(",") if t]
     args.ranks = [int(t) for t in args.ranks.split(",") if t]
     args.sizes = [int(float(s)) for s in args.sizes.split(",") if s]
+    out = {"comparison": [], "scaling": []}
     if not args.no_compare:
-        print_comparison(comparison(args), args.markdown)
+        out["comparison"] = comparison(args)
+        print_comparison(out["comparison"], args.markdown)
     if args.sizes:
         print()
-        print_scaling(scaling(args), args.markdown)
+        out["scaling"] = scaling(args)
+        print_scaling(out["scaling"], args.markdown)
+    if args.json:
+        import json
+        for r in out["comparison"]:
+            r["ke_history"] = {str(k): v for k, v in r["ke_history"].items()}
+        Path(args.json).write_text(json.dumps(out, indent=1))
     return 0
 
 

@@ -1,5 +1,5 @@
 /* Core-to-core latency: one cache line bounced between a thread pinned to CPU 0 and one
- * pinned to CPU 1, 2 million round trips (docs/performance.md, "The two cores are 250 ns
+ * pinned to CPU 1, 2 million round trips (docs/performance-log.md, "The two cores are 250 ns
  * apart"). On one chiplet of a modern x86 the one-way figure is 20–40 ns; across sockets or
  * chiplets 100–250 ns. A parallel pass pays it for every line one thread writes and the
  * other reads next.

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Are the machine's cores independent, or SMT siblings sharing one core's execution units?
-(docs/performance.md, "Why two threads do not pay yet").
+(docs/performance-log.md, "Why two threads do not pay yet").
 
     .venv/bin/python benchmarks/cores_check.py alone
     .venv/bin/python benchmarks/cores_check.py A & .venv/bin/python benchmarks/cores_check.py B; wait

@@ -2,7 +2,7 @@
 """The settle scene's force pass alone (gravity, pairs, walls: ``forces.law_forces``) on the
 state a real run left after STEPS steps, at one chunk on one thread and two chunks on two,
 alternately, best of 5 × 200 passes each; then how the engine's split by listed pairs shares
-the touching pairs between the two chunks (docs/performance.md, "Why two threads do not pay
+the touching pairs between the two chunks (docs/performance-log.md, "Why two threads do not pay
 yet"). Run it with this project's other runs stopped.
 
     .venv/bin/python benchmarks/force_pass_threads.py 16000     # the settled column

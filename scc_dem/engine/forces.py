@@ -518,7 +518,7 @@ def law_walls(law, p, dt, pos, vel, omega, radius, layer, mass, force, torque, w
 
 #: the cost of a listed pair whose surfaces (paste layers included) met at the last build,
 #: in listed pairs apart: a contact costs 45 ns (Hooke) to 200 ns (the two-phase laws in 3D)
-#: against 4 ns for a pair apart (docs/performance.md, "Where the time goes")
+#: against 4 ns for a pair apart (docs/performance-log.md, "Where the time goes")
 LIVE_PAIR_WEIGHT = 10
 
 
@@ -602,7 +602,7 @@ def _force_pass(law, p, dt, gx, gy, gz, pos, vel, omega, radius, layer, mass, fo
     ``chunks[1, c]``). The spills are left in the buffers: the owner of each row adds them
     (``take_spills``, in chunk order) in the kick that follows, or ``merge_spills`` — so
     results depend on C, never on thread scheduling, and no thread zeroes or reads a
-    full-length buffer (issue 10; docs/performance.md)."""
+    full-length buffer (issue 10; docs/performance-log.md)."""
     # the walls' arrays come as one tuple: a call with more than 30 arguments compiles to a
     # *args call (CPython's stack guideline), which Numba cannot inline
     w_type, w_geom, w_offset, w_vel, w_active, w_start, w_idx, hw_t, hw_r, hw_b = walls

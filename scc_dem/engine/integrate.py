@@ -87,7 +87,7 @@ def kick_drift_chunks(chunks, spills, fbuf, tbuf, pos, vel, omega, force, torque
     rows in the earlier chunks' buffers (``forces.take_spills``), then kicks and drifts the
     rows whose forces it summed, so the two cores exchange only the rows at the chunks' edges
     (a cache line between this machine's two cores costs ~250 ns one way;
-    docs/performance.md). The chunks' "moved" flags are summed
+    docs/performance-log.md). The chunks' "moved" flags are summed
     as a reduction (each thread its own copy), not written side by side into one array."""
     nc = chunks.shape[1] - 1
     moved = 0

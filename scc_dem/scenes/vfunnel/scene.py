@@ -23,8 +23,8 @@ from ...errors import SccDemError
 from ...results import base_results
 from ..common import make_simulation, scale
 from ..filling import fill_scene
-from ..strike_off import OVERFILL, overfill as overfill_of, reference_mass, restart, settle_and_strike_off, \
-    wants_strike_off
+from ..strike_off import OVERFILL, overfill as overfill_of, reference_mass, restart
+from ..strike_off import settle_and_strike_off, wants_strike_off
 from .geometry import FunnelGeometry, fill
 from .measurements import beverloo_rate, outlet_clear, steady_discharge_rate, vf_class, verdict
 from .recording import FunnelRecorder
@@ -34,7 +34,7 @@ KIND = "vfunnel"
 #: The 3D funnel's overfill (the mix's count × this, ``test.overfill`` unless given): the 3D
 #: funnels at s = 6 kept 0.87–0.93 × the mix's count after 2 × was poured, so the first
 #: settling pass carried twice the sample it keeps and was 55–64 % of a run's wall time
-#: (docs/performance.md, "The V-funnel, fill and discharge"). With 1.4 × the first pass keeps
+#: (docs/performance-log.md, "The V-funnel, fill and discharge"). With 1.4 × the first pass keeps
 #: 0.6 % fewer elements and the final sample within 0.4 % of the count and 0.3 % of the
 #: mass factor at 2 × (s = 12, N4, seed 1; docs/vfunnel.md), for 0.7 × its elements. The 2D
 #: funnels keep 1.37 × and pour OVERFILL (2 ×).
