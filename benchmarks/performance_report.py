@@ -123,6 +123,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="10000,50000,200000,1000000")
     ap.add_argument("--quick", action="store_true", help="short runs (checks the script)")
     ap.add_argument("--repeats", type=int, default=1, help="bench_settle's interleaved rounds")
+    ap.add_argument("--note", default="", help="a sentence on the conditions (what else ran, "
+                    "what was stopped), printed under the header")
     args = ap.parse_args(argv)
     q = args.quick
     steps = "2000" if q else "20000"
@@ -136,6 +138,8 @@ def main(argv=None) -> int:
         "compilation excluded) as particle-steps per second = elements × steps / wall s. "
         "The history of these figures — each change, what it measured, what was tried and not "
         "kept — is docs/performance-log.md.\n")
+    if args.note:
+        parts.append(args.note.strip() + "\n")
     parts.append("## Where the time goes\n")
     parts.append(
         "`benchmarks/profile_step.py`: every 4th chunk of steps runs through a Python copy of "
