@@ -186,3 +186,45 @@ def test_wall_faces_are_retested_when_a_wall_moves():
     op.update(sim)
     assert not np.array_equal(op.mask, before)
     assert np.array_equal(op.mask, fresh())
+
+
+@pytest.mark.parametrize("case_name,dim", [("slump_N3_3d", 3), ("slump_small", 2),
+                                           ("vfunnel_small", 2), ("vfunnel_small", 3)])
+def test_culled_wall_faces_are_every_face_tested(case_name, dim):
+    """The cull (a wall tested only where a face's segment reaches its bounding box) changes
+    nothing: the slump's cone and hopper at rest and lifted part-way and off-axis, the
+    funnel's segments and planes, on grids over the whole scene at two cell sizes."""
+    from pathlib import Path
+
+    from scc_dem.case import load_case
+    from scc_dem.paste.pressure import wall_faces_every_test
+    from scc_dem.scenes.slump.geometry import ConeGeometry
+    from scc_dem.scenes.vfunnel.geometry import FunnelGeometry
+
+    root = Path(__file__).resolve().parents[1]
+    case = load_case(root / "cases" / f"{case_name}.toml", [f"simulation.dimension={dim}"])
+    if case.test.kind == "slump":
+        geom = ConeGeometry(case)
+        walls, top = geom.walls(1.6 * geom.height), 1.6 * geom.height
+        width = 2.5 * geom.bottom_radius
+    else:
+        geom = FunnelGeometry(case)
+        walls, top = geom.walls(1.3 * geom.height), 1.3 * geom.height
+        width = 0.7 * geom.top_width
+    checked = 0
+    for cell in (0.021 * top, 0.047 * top):
+        hi_xy = int(width / cell) + 2
+        lo = np.array([-hi_xy, -hi_xy if dim == 3 else 0, -2], np.int64)
+        shape = (2 * hi_xy + 1, 2 * hi_xy + 1 if dim == 3 else 1, int(top / cell) + 4)
+        paste = np.zeros(shape, np.uint8)
+        for lift in (0.0, 0.013 * top, 0.37 * top):
+            if case.test.kind == "slump":
+                k = walls._index("cone")[0]
+                walls.offset[k, -1] = lift
+                walls.offset[k, 0] = 0.3 * lift          # off the grid's axis too
+            args = (paste, cell, lo, dim, walls.type, walls.geom, walls.offset, walls.active)
+            want = wall_faces_every_test(*args)
+            assert want.any()
+            assert np.array_equal(wall_faces(*args), want)
+            checked += 1
+    assert checked == 6

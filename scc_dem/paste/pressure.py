@@ -160,11 +160,115 @@ def _wall_cuts(wt, g, ox, oy, oz, ax, ay, az, bx, by, bz):
     return _segments_cross(ra, az - oz, rb, bz - oz, g[2], g[3], g[4], g[5])
 
 
+@njit(cache=True, inline="always")
+def _wall_cuts_scalar(wt, g0, g1, g2, g3, g4, g5, ox, oy, oz, ax, ay, az, bx, by, bz):
+    """``_wall_cuts`` on the geometry row's six numbers (the same arithmetic; no array view
+    made per face in ``wall_faces``' inner loop)."""
+    if wt == _PLANE:
+        da = (ax - ox - g0) * g3 + (ay - oy - g1) * g4 + (az - oz - g2) * g5
+        db = (bx - ox - g0) * g3 + (by - oy - g1) * g4 + (bz - oz - g2) * g5
+        return (da < 0.0) != (db < 0.0) or da < 0.0
+    if wt == _SEGMENT:
+        return _segments_cross(ax - ox, az - oz, bx - ox, bz - oz, g0, g1, g2, g3)
+    cx, cy = g0 + ox, g1 + oy
+    ra = math.sqrt((ax - cx) ** 2 + (ay - cy) ** 2)
+    rb = math.sqrt((bx - cx) ** 2 + (by - cy) ** 2)
+    return _segments_cross(ra, az - oz, rb, bz - oz, g2, g3, g4, g5)
+
+
+@njit(cache=True)
+def _wall_bounds(w_type, w_geom, w_offset):
+    """Per wall, a box outside which it cuts no segment (for the cull in ``wall_faces``):
+    rows (x_lo, x_hi, z_lo, z_hi, r²_lo, r²_hi) in the coordinates ``_wall_cuts`` compares —
+    a segment wall's x and z less its offset, a cone's z less its offset and its squared
+    distance from the axis; a plane has no bounds (its own test is as cheap as a cull)."""
+    nw = w_type.shape[0]
+    b = np.empty((nw, 6))
+    for w in range(nw):
+        g = w_geom[w]
+        b[w, 0], b[w, 1] = -np.inf, np.inf
+        b[w, 2], b[w, 3] = -np.inf, np.inf
+        b[w, 4], b[w, 5] = -np.inf, np.inf
+        if w_type[w] == _SEGMENT:
+            b[w, 0], b[w, 1] = min(g[0], g[2]), max(g[0], g[2])
+            b[w, 2], b[w, 3] = min(g[1], g[3]), max(g[1], g[3])
+        elif w_type[w] == _CONE:
+            b[w, 2], b[w, 3] = min(g[3], g[5]), max(g[3], g[5])
+            r_lo, r_hi = min(g[2], g[4]), max(g[2], g[4])
+            # squared radii with a relative margin: the cull compares squares where the
+            # test compares square roots, so it only skips what is clearly apart
+            b[w, 4] = r_lo * r_lo * (1.0 - 1e-9) if r_lo > 0.0 else -np.inf
+            b[w, 5] = r_hi * r_hi * (1.0 + 1e-9)
+    return b
+
+
+@njit(cache=True, inline="always")
+def _culled(wt, x_lo, x_hi, z_lo, z_hi, r2_lo, r2_hi, ox, oz, cx, cy, ax, ay, az, bx, by, bz):
+    """True when segment A→B lies clearly outside a wall's bounds (``_wall_bounds``: x, z
+    and squared radius; scalars, no array view in the inner loop), so that ``_wall_cuts``
+    would return False: a strict separation, touching is tested."""
+    if wt == _PLANE:
+        return False
+    za, zb = az - oz, bz - oz
+    if max(za, zb) < z_lo or min(za, zb) > z_hi:
+        return True
+    if wt == _SEGMENT:
+        xa, xb = ax - ox, bx - ox
+        return max(xa, xb) < x_lo or min(xa, xb) > x_hi
+    ra2 = (ax - cx) ** 2 + (ay - cy) ** 2
+    rb2 = (bx - cx) ** 2 + (by - cy) ** 2
+    return max(ra2, rb2) < r2_lo or min(ra2, rb2) > r2_hi
+
+
 @njit(cache=True)
 def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
     """uint8 grid of bit masks: bit d set when an active wall cuts the segment from a
     cell's centre to its neighbour's across face d (−x, +x, −y, +y, −z, +z); every cell (the
-    void search needs the walls between empty cells too)."""
+    void search needs the walls between empty cells too).
+
+    A segment wall or a cone is tested only where the face's segment reaches its bounding
+    box (``_culled``): the full test of every face against a cone, whose offset changes at
+    every re-solve while the cone is lifted, was 10 % of a 3D slump's step time; the result
+    is the same (``wall_faces_every_test`` is the uncut reference)."""
+    nx, ny, nz = paste.shape
+    mask = np.zeros((nx, ny, nz), np.uint8)
+    nw = w_type.shape[0]
+    bounds = _wall_bounds(w_type, w_geom, w_offset)
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                ax = (lo[0] + ix + 0.5) * cell
+                ay = (lo[1] + iy + 0.5) * cell if dim == 3 else 0.0
+                az = (lo[2] + iz + 0.5) * cell
+                m = 0
+                for d in range(6):
+                    if dim == 2 and (d == 2 or d == 3):
+                        continue
+                    bx = ax + cell * _DX[d]
+                    by = ay + cell * _DY[d]
+                    bz = az + cell * _DZ[d]
+                    for w in range(nw):
+                        if not w_active[w]:
+                            continue
+                        if _culled(w_type[w], bounds[w, 0], bounds[w, 1], bounds[w, 2],
+                                   bounds[w, 3], bounds[w, 4], bounds[w, 5], w_offset[w, 0],
+                                   w_offset[w, 2], w_geom[w, 0] + w_offset[w, 0],
+                                   w_geom[w, 1] + w_offset[w, 1], ax, ay, az, bx, by, bz):
+                            continue
+                        if _wall_cuts_scalar(w_type[w], w_geom[w, 0], w_geom[w, 1],
+                                             w_geom[w, 2], w_geom[w, 3], w_geom[w, 4],
+                                             w_geom[w, 5], w_offset[w, 0], w_offset[w, 1],
+                                             w_offset[w, 2], ax, ay, az, bx, by, bz):
+                            m |= 1 << d
+                            break
+                mask[ix, iy, iz] = m
+    return mask
+
+
+@njit(cache=True)
+def wall_faces_every_test(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
+    """``wall_faces`` without the cull: every face against every active wall (the
+    reference the tests hold the culled kernel to)."""
     nx, ny, nz = paste.shape
     mask = np.zeros((nx, ny, nz), np.uint8)
     nw = w_type.shape[0]
