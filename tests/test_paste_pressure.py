@@ -197,7 +197,6 @@ def test_culled_wall_faces_are_every_face_tested(case_name, dim):
     from pathlib import Path
 
     from scc_dem.case import load_case
-    from scc_dem.paste.pressure import wall_faces_every_test
     from scc_dem.scenes.slump.geometry import ConeGeometry
     from scc_dem.scenes.vfunnel.geometry import FunnelGeometry
 
@@ -223,7 +222,7 @@ def test_culled_wall_faces_are_every_face_tested(case_name, dim):
                 walls.offset[k, -1] = lift
                 walls.offset[k, 0] = 0.3 * lift          # off the grid's axis too
             args = (paste, cell, lo, dim, walls.type, walls.geom, walls.offset, walls.active)
-            want = wall_faces_every_test(*args)
+            want = wall_faces(*args, cull=False)
             assert want.any()
             assert np.array_equal(wall_faces(*args), want)
             checked += 1

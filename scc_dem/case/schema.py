@@ -34,7 +34,6 @@ AT_LEAST_ONE = Check("≥ 1", lambda v: v >= 1)
 ANGLE = Check("0 … 90", lambda v: 0 <= v <= 90)
 NAME = Check("a non-empty name without '/'", lambda v: bool(v) and "/" not in v and "\\" not in v)
 NON_EMPTY = Check("a non-empty string", lambda v: bool(v))
-OVERFILL_RANGE = Check("> 1 and ≤ 4", lambda v: 1 < v <= 4)
 
 
 @dataclass(frozen=True)
@@ -60,6 +59,17 @@ class Key:
 def kind_keys(kind: str, *keys: Key) -> tuple[Key, ...]:
     """A scene's [test] keys, each marked as belonging to ``kind``."""
     return tuple(dataclasses.replace(k, section="test", kinds=(kind,)) for k in keys)
+
+
+def overfill_key(default_text: str) -> Key:
+    """``test.overfill``, a key of the scenes that fill to the brim (scenes/strike_off.py),
+    with the scene's default as ``default_text``."""
+    return Key("test", "overfill", "float", None, "",
+               "how many times the mix's element count for the container's volume a "
+               "brim-full fill pours (strike_off = true): enough that the settled fill stands "
+               "above the brim (scenes/strike_off.py; the run stops with an error where it "
+               "does not), more costs settling time",
+               Check("> 1 and ≤ 4", lambda v: 1 < v <= 4), default_text=default_text)
 
 
 class Spec:

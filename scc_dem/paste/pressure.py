@@ -144,32 +144,18 @@ def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
     return False
 
 
-@njit(cache=True)
-def _wall_cuts(wt, g, ox, oy, oz, ax, ay, az, bx, by, bz):
-    """Whether the wall (kind wt, geometry row g, displacement o) cuts the segment A→B."""
-    if wt == _PLANE:
-        da = (ax - ox - g[0]) * g[3] + (ay - oy - g[1]) * g[4] + (az - oz - g[2]) * g[5]
-        db = (bx - ox - g[0]) * g[3] + (by - oy - g[1]) * g[4] + (bz - oz - g[2]) * g[5]
-        return (da < 0.0) != (db < 0.0) or da < 0.0
-    if wt == _SEGMENT:
-        return _segments_cross(ax - ox, az - oz, bx - ox, bz - oz, g[0], g[1], g[2], g[3])
-    # cone: in the meridian plane (ρ, z) about the axis through (g0, g1) + offset
-    cx, cy = g[0] + ox, g[1] + oy
-    ra = math.sqrt((ax - cx) ** 2 + (ay - cy) ** 2)
-    rb = math.sqrt((bx - cx) ** 2 + (by - cy) ** 2)
-    return _segments_cross(ra, az - oz, rb, bz - oz, g[2], g[3], g[4], g[5])
-
-
 @njit(cache=True, inline="always")
-def _wall_cuts_scalar(wt, g0, g1, g2, g3, g4, g5, ox, oy, oz, ax, ay, az, bx, by, bz):
-    """``_wall_cuts`` on the geometry row's six numbers (the same arithmetic; no array view
-    made per face in ``wall_faces``' inner loop)."""
+def _wall_cuts(wt, g0, g1, g2, g3, g4, g5, ox, oy, oz, ax, ay, az, bx, by, bz):
+    """Whether the wall (kind wt, geometry row g0 … g5, displacement o) cuts the segment
+    A→B. (The row's numbers, not the row: an array view made per face in ``wall_faces``'
+    inner loop costs reference counting.)"""
     if wt == _PLANE:
         da = (ax - ox - g0) * g3 + (ay - oy - g1) * g4 + (az - oz - g2) * g5
         db = (bx - ox - g0) * g3 + (by - oy - g1) * g4 + (bz - oz - g2) * g5
         return (da < 0.0) != (db < 0.0) or da < 0.0
     if wt == _SEGMENT:
         return _segments_cross(ax - ox, az - oz, bx - ox, bz - oz, g0, g1, g2, g3)
+    # cone: in the meridian plane (ρ, z) about the axis through (g0, g1) + offset
     cx, cy = g0 + ox, g1 + oy
     ra = math.sqrt((ax - cx) ** 2 + (ay - cy) ** 2)
     rb = math.sqrt((bx - cx) ** 2 + (by - cy) ** 2)
@@ -221,15 +207,15 @@ def _culled(wt, x_lo, x_hi, z_lo, z_hi, r2_lo, r2_hi, ox, oz, cx, cy, ax, ay, az
 
 
 @njit(cache=True)
-def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
+def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active, cull=True):
     """uint8 grid of bit masks: bit d set when an active wall cuts the segment from a
     cell's centre to its neighbour's across face d (−x, +x, −y, +y, −z, +z); every cell (the
     void search needs the walls between empty cells too).
 
-    A segment wall or a cone is tested only where the face's segment reaches its bounding
-    box (``_culled``): the full test of every face against a cone, whose offset changes at
-    every re-solve while the cone is lifted, was 10 % of a 3D slump's step time; the result
-    is the same (``wall_faces_every_test`` is the uncut reference)."""
+    With ``cull`` a segment wall or a cone is tested only where the face's segment reaches
+    its bounding box (``_culled``): the full test of every face against a cone, whose offset
+    changes at every re-solve while the cone is lifted, was 10 % of a 3D slump's step time;
+    the result is the same (``cull=False`` is the reference the tests hold it to)."""
     nx, ny, nz = paste.shape
     mask = np.zeros((nx, ny, nz), np.uint8)
     nw = w_type.shape[0]
@@ -250,45 +236,16 @@ def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
                     for w in range(nw):
                         if not w_active[w]:
                             continue
-                        if _culled(w_type[w], bounds[w, 0], bounds[w, 1], bounds[w, 2],
-                                   bounds[w, 3], bounds[w, 4], bounds[w, 5], w_offset[w, 0],
-                                   w_offset[w, 2], w_geom[w, 0] + w_offset[w, 0],
-                                   w_geom[w, 1] + w_offset[w, 1], ax, ay, az, bx, by, bz):
+                        if cull and _culled(w_type[w], bounds[w, 0], bounds[w, 1], bounds[w, 2],
+                                            bounds[w, 3], bounds[w, 4], bounds[w, 5],
+                                            w_offset[w, 0], w_offset[w, 2],
+                                            w_geom[w, 0] + w_offset[w, 0],
+                                            w_geom[w, 1] + w_offset[w, 1],
+                                            ax, ay, az, bx, by, bz):
                             continue
-                        if _wall_cuts_scalar(w_type[w], w_geom[w, 0], w_geom[w, 1],
-                                             w_geom[w, 2], w_geom[w, 3], w_geom[w, 4],
-                                             w_geom[w, 5], w_offset[w, 0], w_offset[w, 1],
-                                             w_offset[w, 2], ax, ay, az, bx, by, bz):
-                            m |= 1 << d
-                            break
-                mask[ix, iy, iz] = m
-    return mask
-
-
-@njit(cache=True)
-def wall_faces_every_test(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active):
-    """``wall_faces`` without the cull: every face against every active wall (the
-    reference the tests hold the culled kernel to)."""
-    nx, ny, nz = paste.shape
-    mask = np.zeros((nx, ny, nz), np.uint8)
-    nw = w_type.shape[0]
-    for ix in range(nx):
-        for iy in range(ny):
-            for iz in range(nz):
-                ax = (lo[0] + ix + 0.5) * cell
-                ay = (lo[1] + iy + 0.5) * cell if dim == 3 else 0.0
-                az = (lo[2] + iz + 0.5) * cell
-                m = 0
-                for d in range(6):
-                    if dim == 2 and (d == 2 or d == 3):
-                        continue
-                    bx = ax + cell * _DX[d]
-                    by = ay + cell * _DY[d]
-                    bz = az + cell * _DZ[d]
-                    for w in range(nw):
-                        if w_active[w] and _wall_cuts(w_type[w], w_geom[w], w_offset[w, 0],
-                                                      w_offset[w, 1], w_offset[w, 2],
-                                                      ax, ay, az, bx, by, bz):
+                        if _wall_cuts(w_type[w], w_geom[w, 0], w_geom[w, 1], w_geom[w, 2],
+                                      w_geom[w, 3], w_geom[w, 4], w_geom[w, 5], w_offset[w, 0],
+                                      w_offset[w, 1], w_offset[w, 2], ax, ay, az, bx, by, bz):
                             m |= 1 << d
                             break
                 mask[ix, iy, iz] = m

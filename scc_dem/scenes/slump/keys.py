@@ -3,7 +3,7 @@ run; the spec they become and the check across them."""
 from __future__ import annotations
 
 from ...case.consistency import check_frame_interval, check_opening
-from ...case.schema import (NON_NEGATIVE, OVERFILL_RANGE, POSITIVE, Checker, Key, kind_keys,
+from ...case.schema import (NON_NEGATIVE, POSITIVE, Checker, Key, kind_keys, overfill_key,
                              test_spec)
 
 KIND = "slump"
@@ -24,12 +24,7 @@ KEYS = kind_keys(
         "fill to the brim as EN 12350-8 does: pour test.overfill × the mix's count, settle, "
         "strike off above the cone's top and scale the element masses to ρ·V (scenes/strike_off.py); "
         "false: pour the mix's count for the cone's volume and strike nothing off"),
-    Key("test", "overfill", "float", None, "",
-        "how many times the mix's element count for the container's volume a brim-full fill "
-        "pours (strike_off = true): enough that the settled fill stands above the brim "
-        "(scenes/strike_off.py; the run stops with an error where it does not), more costs "
-        "settling time", OVERFILL_RANGE,
-        default_text="2"),
+    overfill_key("2"),
     Key("test", "fill_settle_time_s", "float", 0.5, "s",
         "settling under gravity with the cone in place after filling, before the lift",
         NON_NEGATIVE),

@@ -3,8 +3,8 @@ end of the discharge; the spec they become, the check across them, the fill heig
 from __future__ import annotations
 
 from ...case.consistency import check_frame_interval, check_opening
-from ...case.schema import (NON_NEGATIVE, OPEN_FRACTION, OVERFILL_RANGE, POSITIVE, Checker, Key,
-                             kind_keys, test_spec)
+from ...case.schema import (NON_NEGATIVE, OPEN_FRACTION, POSITIVE, Checker, Key,
+                             kind_keys, overfill_key, test_spec)
 
 KIND = "vfunnel"
 
@@ -26,12 +26,7 @@ KEYS = kind_keys(
         "to rest with the gate shut, strike off at the fill height and scale the element masses to "
         "ρ·V (scenes/strike_off.py); the gate then opens at once. false: pour the mix's count "
         "and open the gate after rest_time_s"),
-    Key("test", "overfill", "float", None, "",
-        "how many times the mix's element count for the container's volume a brim-full fill "
-        "pours (strike_off = true): enough that the settled fill stands above the brim "
-        "(scenes/strike_off.py; the run stops with an error where it does not), more costs "
-        "settling time", OVERFILL_RANGE,
-        default_text="2 in 2D, 1.4 in 3D"),
+    overfill_key("2 in 2D, 1.4 in 3D"),
     Key("test", "fill_height_mm", "float", None, "mm",
         "fill height above the gate", POSITIVE,
         default_text="whole funnel (outlet + taper height)"),
