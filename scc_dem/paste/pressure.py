@@ -163,7 +163,7 @@ def _wall_cuts(wt, g0, g1, g2, g3, g4, g5, ox, oy, oz, ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True)
-def _wall_bounds(w_type, w_geom, w_offset):
+def _wall_bounds(w_type, w_geom):
     """Per wall, a box outside which it cuts no segment (for the cull in ``wall_faces``):
     rows (x_lo, x_hi, z_lo, z_hi, r²_lo, r²_hi) in the coordinates ``_wall_cuts`` compares —
     a segment wall's x and z less its offset, a cone's z less its offset and its squared
@@ -219,7 +219,7 @@ def wall_faces(paste, cell, lo, dim, w_type, w_geom, w_offset, w_active, cull=Tr
     nx, ny, nz = paste.shape
     mask = np.zeros((nx, ny, nz), np.uint8)
     nw = w_type.shape[0]
-    bounds = _wall_bounds(w_type, w_geom, w_offset)
+    bounds = _wall_bounds(w_type, w_geom)
     for ix in range(nx):
         for iy in range(ny):
             for iz in range(nz):
