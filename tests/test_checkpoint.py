@@ -14,10 +14,11 @@ R, LAYER = 1e-3, 1e-4
 END = 0.06
 
 
-def _build(dim: int, threads: int = 1):
+def _build(dim: int, threads: int = 1, adaptive_skin: bool = False):
     """A heap of cohesive two-phase grains between two walls, on a floor; at t = 0.02 s the
     right wall starts to move away and at 0.04 s it is removed; an observer records the
-    kinetic energy."""
+    kinetic energy. ``adaptive_skin``: a skin so thin that the list is rebuilt every few
+    steps, free to grow 20-fold (Simulation's adaptive skin)."""
     rng = np.random.default_rng(7)
     a = 2.3 * (R + LAYER)
     grid = np.stack(np.meshgrid(*[np.arange(4)] * (dim - 1), np.arange(5), indexing="ij"), -1)
@@ -38,7 +39,8 @@ def _build(dim: int, threads: int = 1):
     p = two_phase_params(2e3, 20.0, alpha0=30.0, alpha1=30.0, restitution=0.3)
     ts = choose_time_step(LAW_TWO_PHASE, p, st.radius, st.layer, st.mass)
     g = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
-    sim = Simulation(st, walls, LAW_TWO_PHASE, p, ts, gravity=g, threads=threads)
+    skin = dict(skin=0.002 * R, skin_max=0.2 * R) if adaptive_skin else {}
+    sim = Simulation(st, walls, LAW_TWO_PHASE, p, ts, gravity=g, threads=threads, **skin)
     v = (0.05, 0.0) if dim == 2 else (0.05, 0.0, 0.0)
     sim.schedule(0.02, lambda s: s.walls.move("right", v), "open")
     sim.schedule(0.04, lambda s: s.walls.remove("right"), "remove")
@@ -50,13 +52,15 @@ def _build(dim: int, threads: int = 1):
 FINAL = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim):
-    whole, e_whole = _build(dim)
+@pytest.mark.parametrize("dim,adaptive_skin", [(2, False), (3, False), (2, True), (3, True)])
+def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim, adaptive_skin):
+    whole, e_whole = _build(dim, adaptive_skin=adaptive_skin)
+    skins = []                  # (step, skin) through the run
+    whole.attach(lambda snap: skins.append((whole.step, whole.skin)), every_steps=50)
     saved = {}
 
     def progress(sim):          # checkpoint at a chunk boundary past the wall's start
-        if "file" not in saved and sim.time > 0.025:
+        if "file" not in saved and sim.time > (0.006 if adaptive_skin else 0.025):
             saved["file"] = write_checkpoint(checkpoint_path(tmp_path / "run.h5"),
                                              sim.checkpoint_state(),
                                              scene={"energies": len(e_whole)})
@@ -68,7 +72,8 @@ def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim):
 
     ck = read_checkpoint(saved["file"])
     assert ck["step"] == saved["step"] and ck["scene"]["energies"] > 0
-    resumed, e_resumed = _build(dim)
+    resumed, e_resumed = _build(dim, adaptive_skin=adaptive_skin)
+    resumed.attach(lambda snap: None, every_steps=50)
     resumed.restore_state(ck["engine"])
     assert resumed.step == saved["step"]
     resumed.run(until=END)
@@ -81,6 +86,10 @@ def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim):
         if key != "rebuilds":
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert e_resumed == e_whole[ck["scene"]["energies"]:]
+    if adaptive_skin:           # the skin moved, before the checkpoint and after it
+        before = {k for step, k in skins if step <= saved["step"]}
+        after = {k for step, k in skins if step > saved["step"]}
+        assert len(before) >= 2 and after - {ck["engine"]["skin"]}, (before, after)
 
 
 def test_restore_refuses_a_different_simulation(tmp_path):

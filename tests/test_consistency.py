@@ -22,6 +22,8 @@ runner = CliRunner(env={"COLUMNS": "200"})
      "narrower than the largest grain"),
     ("slump_small", ["test.base_plate_size_mm=50"], "test.base_plate_size_mm",
      "the cone does not fit on the plate"),
+    ("slump_small", ["simulation.neighbor_skin_max_fraction=0.05"],
+     "simulation.neighbor_skin_max_fraction", "below neighbor_skin_fraction (0.1)"),
 ])
 def test_contradictory_values_are_named(case, sets, key, words):
     args = ["check", f"cases/{case}.toml"]

@@ -236,6 +236,57 @@ def test_verlet_list_run_equals_all_pairs_run(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_the_adaptive_skin_grows_in_a_fast_flow_and_never_misses_a_contact(dim):
+    """A skin so thin that the list is rebuilt every step or two grows (Simulation's
+    adaptive skin: wider while rebuilds come every few steps), and the run still ends in the
+    state of one whose list holds every pair: a changed skin rebuilds the list at once."""
+    from scc_dem.engine.simulation import SKIN_FACTOR
+    rng = np.random.default_rng(4)
+    n, r = 30, 1e-3
+    side = 0.016 if dim == 3 else 0.03
+    grid = np.stack(np.meshgrid(*[np.arange(2.5 * r, side - 2 * r, 2.6 * r)] * dim, indexing="ij"), -1)
+    pos = grid.reshape(-1, dim)[:n] + rng.uniform(-0.2 * r, 0.2 * r, (n, dim))
+    vel = rng.normal(0.0, 0.2, (n, dim))
+    radius = rng.uniform(0.8 * r, 1.2 * r, n)
+    p = hooke_params(1000.0, 0.5, 0.4)
+
+    def run(**skin):
+        st = make_state(pos, radius, density=2500.0, velocity=vel)
+        walls = WallSet(dim).add("floor", Plane((0.0,) * dim, (0.0,) * (dim - 1) + (1.0,)))
+        ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
+        sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0,) * (dim - 1) + (-9.81,), **skin)
+        sim.run(steps=3000)
+        return st, sim
+
+    (a, tuned), (b, _) = run(skin=1e-6, skin_max=3e-4), run(skin=10 * side)
+    assert tuned.skin_min == 1e-6 and 1e-6 * SKIN_FACTOR <= tuned.skin <= 3e-4   # it grew
+    np.testing.assert_allclose(a.position, b.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-9 * np.abs(vel).max())
+
+
+def test_the_adaptive_skin_shrinks_back_at_rest_and_a_fixed_one_never_moves():
+    """Where the list is rarely rebuilt (grains at rest) a widened skin shrinks back to where
+    it started, and no further; skin_max equal to the skin (or not given) fixes it."""
+    from scc_dem.engine.simulation import MAX_CHUNK_STEPS
+    n, r = 20, 1e-3
+    pos = np.stack([np.arange(n) * 3 * r + r, np.full(n, r)], -1)     # a row on the floor
+    p = hooke_params(1000.0, 0.5, 0.4)
+
+    def sim_of(**skin):
+        st = make_state(pos, np.full(n, r), density=2500.0)
+        ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
+        return Simulation(st, WallSet(2), LAW_HOOKE, p, ts, gravity=(0.0, 0.0), **skin)
+
+    sim = sim_of(skin=1e-5, skin_max=1e-4)
+    sim.set_skin(1e-4)
+    assert sim.reach == pytest.approx(sim.interaction_range + 1e-4)
+    sim.run(steps=8 * MAX_CHUNK_STEPS)      # (no observers: the rule is read every chunk)
+    assert sim.skin == 1e-5 and sim.rebuilds == 7            # six shrinks to the floor
+    fixed = sim_of(skin=1e-5)
+    assert fixed.skin_max == fixed.skin_min == 1e-5
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("reach", [0.1e-3, 6e-3])
 def test_threaded_builds_give_the_serial_arrays_for_any_chunk_count(dim, reach):
     """The builds a run with threads > 1 uses (``*_chunks``) return exactly the serial

@@ -86,6 +86,12 @@ def check_paste(p: dict, c: Checker) -> None:
 
 
 def check_simulation(s: dict, c: Checker) -> None:
+    if c.ok("simulation.neighbor_skin_fraction", "simulation.neighbor_skin_max_fraction") and \
+            s["neighbor_skin_max_fraction"] < s["neighbor_skin_fraction"]:
+        c.problem("simulation.neighbor_skin_max_fraction",
+                  f"{s['neighbor_skin_max_fraction']:g} is below neighbor_skin_fraction "
+                  f"({s['neighbor_skin_fraction']:g}) (expected at least that: the skin's "
+                  f"largest width)")
     if s["force_time_step"] and s["time_step_s"] is None and \
             c.ok("simulation.time_step_s"):
         c.problem("simulation.force_time_step",

@@ -178,7 +178,13 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         default_text="4/3 of the mean core radius × coarse_grain (the cylinder of the "
                      "sphere's volume)"),
     Key("simulation", "neighbor_skin_fraction", "float", 0.1, "",
-        "Verlet skin as a fraction of the largest element diameter", POSITIVE),
+        "Verlet skin as a fraction of the largest element diameter (where it starts, and "
+        "the least it shrinks to)", POSITIVE),
+    Key("simulation", "neighbor_skin_max_fraction", "float", 0.4, "",
+        "the skin grows up to this fraction of the largest element diameter while the list "
+        "is rebuilt every few steps (a pour), and shrinks back where rebuilds are rare "
+        "(docs/engine.md, \"The skin\"); equal to neighbor_skin_fraction: a fixed skin",
+        POSITIVE),
     Key("simulation", "max_overlap_fraction", "float", 0.25, "",
         "stop the run when a core overlap exceeds this fraction of R (instability guard)",
         UNIT_FRACTION),

@@ -18,7 +18,8 @@ STATE_ARRAYS = ("position", "velocity", "angular_velocity", "force", "torque", "
 
 def checkpoint_state(sim: Simulation) -> dict:
     """Everything the rest of the run depends on, as copies of arrays and plain numbers:
-    the state's arrays, step, rebuild count, the pair list with its history (tangential
+    the state's arrays, step, rebuild count, the Verlet skin and its tuner's window, the
+    pair list with its history (tangential
     and rolling springs, bridge states), the wall history, the walls' lists, offsets,
     velocities and flags, the walls' force on the elements at the last step and its time
     integral (``Simulation.wall_force``, ``wall_impulse``: a servo reads them), the energy
@@ -53,7 +54,8 @@ def checkpoint_state(sim: Simulation) -> dict:
                 "energy_scale": float(sim._energy_scale),
                 "events_fired": int(sim._events_fired),
                 "walls_pending_rebuild": bool(sim._walls_version != w.version),
-                "threads": int(sim.threads)})
+                "threads": int(sim.threads), "skin": float(sim.skin),
+                "skin_window": [int(v) for v in sim._skin_window]})
     return out
 
 
@@ -93,6 +95,10 @@ def restore_state(sim: Simulation, saved: dict) -> None:
     sim.time = sim.step * sim.dt
     sim.rebuilds = int(saved["rebuilds"])
     sim._energy_scale = float(saved["energy_scale"])
+    if "skin" in saved:                     # (earlier checkpoints: the skin never moved)
+        sim.skin = float(saved["skin"])
+        sim._set_reach()
+        sim._skin_window = tuple(int(v) for v in saved["skin_window"])
     sim._status[:] = 0
     sim._fbuf = None
 

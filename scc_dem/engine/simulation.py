@@ -33,6 +33,18 @@ _NO_BUFFER_ROT = {2: np.zeros((1, 0, 1)), 3: np.zeros((1, 0, 3))}
 # Energy guard: the kinetic energy may never exceed this multiple of what the system can
 # release (its initial kinetic energy plus the potential energy of its height span).
 ENERGY_GUARD_FACTOR = 2.0
+# The adaptive Verlet skin (``skin_max`` > ``skin``): every SKIN_WINDOW_STEPS steps the run
+# reads how often the list was rebuilt in that window. A pour rebuilds every few steps (grains
+# falling at metres a second through a skin of a tenth of a diameter), and a build costs what
+# several steps of the pair pass do, while the pairs a wider skin adds are listed but apart
+# (a few ns each): there the skin grows by SKIN_FACTOR, up to skin_max. A packing at rest
+# rebuilds rarely, and there the skin shrinks back towards its start, so a wider list costs
+# nothing where builds are already rare. The rule reads step and rebuild counts only, never
+# the clock: a run stays reproducible from its seed (docs/engine.md, "The skin").
+SKIN_WINDOW_STEPS = 400
+SKIN_GROW_BELOW_STEPS = 16      # mean steps between rebuilds below which the skin grows
+SKIN_SHRINK_ABOVE_STEPS = 100   # and above which it shrinks
+SKIN_FACTOR = 1.5
 
 
 @dataclass
@@ -98,7 +110,8 @@ class Simulation:
 
     def __init__(self, state: State, walls: WallSet, law: int, params: ContactParams,
                  time_step: TimeStep, gravity=None, skin: float | None = None,
-                 max_overlap_fraction: float = 0.25, threads: int = 1):
+                 max_overlap_fraction: float = 0.25, threads: int = 1,
+                 skin_max: float | None = None):
         self.state = state
         self.walls = walls
         self.law = int(law)
@@ -115,9 +128,12 @@ class Simulation:
         self.gravity = g if dim == 3 else g[[0, 2]]
         outer_max = float(np.max(state.outer_radius))
         self.skin = 0.1 * 2 * outer_max if skin is None else float(skin)
+        # the skin adapts between self.skin_min and self.skin_max (equal: a fixed skin)
+        self.skin_min = self.skin
+        self.skin_max = self.skin if skin_max is None else max(self.skin, float(skin_max))
+        self._skin_window = (0, 0)          # (step, rebuilds) at the window's start
         self.interaction_range = self._interaction_range()
-        self.reach = self.interaction_range + self.skin
-        self.cell_size = 2.0 * float(np.max(state.radius)) + self.reach
+        self._set_reach()
         self.max_overlap_fraction = float(max_overlap_fraction)
         # threads > 1: the pair pass runs in that many chunks in parallel (results depend on
         # the chunk count, so it is the case's setting, not the machine's core count)
@@ -147,6 +163,33 @@ class Simulation:
         r_max = float(np.max(s.radius))
         h_max = 2.0 * float(np.max(s.layer))
         return rupture_distance(h_max, 0.5 * r_max, self.params.rupture_factor)
+
+    def _set_reach(self):
+        self.reach = self.interaction_range + self.skin
+        self.cell_size = 2.0 * float(np.max(self.state.radius)) + self.reach
+
+    def set_skin(self, skin: float) -> None:
+        """Use the Verlet skin ``skin`` (m) from now on: the lists are rebuilt at once (a list
+        built with a narrower reach may miss pairs the new criterion lets approach)."""
+        self.skin = float(skin)
+        self._set_reach()
+        self._rebuild_lists()
+
+    def _tune_skin(self) -> None:
+        """The adaptive skin's rule (SKIN_WINDOW_STEPS above), at the end of a chunk."""
+        step0, rebuilds0 = self._skin_window
+        steps = self.step - step0
+        if steps < SKIN_WINDOW_STEPS:
+            return
+        interval = steps / max(self.rebuilds - rebuilds0, 1)
+        new = self.skin
+        if interval < SKIN_GROW_BELOW_STEPS:
+            new = min(self.skin_max, self.skin * SKIN_FACTOR)
+        elif interval > SKIN_SHRINK_ABOVE_STEPS:
+            new = max(self.skin_min, self.skin / SKIN_FACTOR)
+        if new != self.skin:
+            self.set_skin(new)
+        self._skin_window = (self.step, self.rebuilds)
 
     def _alloc_walls(self):
         n, dim = self.state.n, self.state.dimension
@@ -336,6 +379,8 @@ class Simulation:
             self.rebuilds += int(rb)
             self._check_status()
             self._check_energy()
+            if self.skin_max > self.skin_min:
+                self._tune_skin()
             if progress is not None:
                 progress(self)
         ended = self._stop_reason or ("steps" if steps is not None else "until")

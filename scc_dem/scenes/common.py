@@ -137,13 +137,15 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
                           force=sim_spec.force_time_step)
     g = sim_spec.gravity_m_s2
     gravity = (0.0, -g) if sim_spec.dimension == 2 else (0.0, 0.0, -g)
-    skin = sim_spec.neighbor_skin_fraction * 2.0 * float(elements.outer_radius.max())
+    d_max = 2.0 * float(elements.outer_radius.max())
+    skin = sim_spec.neighbor_skin_fraction * d_max
     if log is not None:
         log(f"time step {ts.dt:.3e} s = {ts.fraction:.3f} of the critical step {ts.critical:.3e} s "
             f"(k_max {ts.stiffness:.4g} N/m, {state.n} elements, {sim_spec.dimension}D)")
     sim = Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
                      max_overlap_fraction=sim_spec.max_overlap_fraction,
-                     threads=resolve_threads(sim_spec.threads))
+                     threads=resolve_threads(sim_spec.threads),
+                     skin_max=sim_spec.neighbor_skin_max_fraction * d_max)
     if paste_pressure:
         attach_paste_pressure(case, sim, log)
     return sim
