@@ -161,6 +161,42 @@ def test_a_void_inside_the_mass_is_not_a_free_surface():
     assert np.all(np.abs(f[:, 0]) < 1e-6 * 9.81)
 
 
+def test_the_void_search_is_kept_while_the_paste_cells_stand_still(monkeypatch):
+    """The void search runs again only when the paste cells (or the faces) changed; the field
+    it keeps is the one a fresh search gives, before and after the elements move."""
+    import scc_dem.paste.pressure as pp
+    calls = []
+    search = pp.fill_enclosed_voids
+    monkeypatch.setattr(pp, "fill_enclosed_voids", lambda *a: calls.append(1) or search(*a))
+    width = 20 * D
+    pos = _lattice(2, width, 20 * D)
+    hole = (np.abs(pos[:, 0] - 10 * D) < 3 * D) & (np.abs(pos[:, 1] - 8 * D) < 3 * D)
+    st = make_state(pos[~hole], 0.5 * D, mass=1.0e-6)
+    walls = _box(2, width)
+    p = hooke_params(2000.0, 0.3, 0.0)
+    ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
+    sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0, -9.81))
+
+    def fresh():
+        op = PastePressure(0.5, cell=1.5 * D)
+        op.attach(sim)
+        op.update(sim)
+        return op
+    op = PastePressure(0.5, cell=1.5 * D)
+    op.attach(sim)
+    op.update(sim)
+    op.update(sim)
+    assert len(calls) == 1 and op.voids_filled >= 4
+    ref = fresh()
+    assert np.array_equal(op.paste, ref.paste) and op.voids_filled == ref.voids_filled
+    st.position[:40, 1] += 6 * D                    # the two left columns rise 6 diameters
+    op.update(sim)
+    assert len(calls) == 3                          # (one for fresh())
+    ref = fresh()
+    assert np.array_equal(op.paste, ref.paste) and op.voids_filled == ref.voids_filled
+    np.testing.assert_array_equal(op.head.shape, ref.head.shape)
+
+
 def test_wall_faces_are_retested_when_a_wall_moves():
     """The field keeps the wall-cut faces while the grid and the walls stay put and tests
     them anew when a wall has moved: after a moving side wall has crossed a column of

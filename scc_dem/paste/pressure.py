@@ -478,6 +478,7 @@ class PastePressure(Operation):
         self._sim = None
         self._faces_key = None
         self._faces = np.zeros((0, 0, 0), np.uint8)
+        self._marked = None                 # the paste cells the last void search started from
 
     def attach(self, sim) -> None:
         g = np.asarray(sim.gravity3, float)
@@ -508,7 +509,7 @@ class PastePressure(Operation):
                 src = tuple(slice(int(a[k] - self.lo[k]), int(b[k] - self.lo[k] + 1)) for k in range(3))
                 head[dst] = self.head[src]
         self.lo = lo
-        self.paste = mark_paste(s.position, self.cell, lo, shape)
+        marked = mark_paste(s.position, self.cell, lo, shape)
         w = sim.walls
         if len(w):
             wt, wg, wo, wa = w.type, w.geom, w.offset, w.active
@@ -521,10 +522,18 @@ class PastePressure(Operation):
         key = (tuple(int(v) for v in lo), tuple(int(v) for v in shape), s.dimension,
                wt.tobytes(), wg.tobytes(), wo.tobytes(), wa.tobytes())
         if key != self._faces_key:
-            self._faces = wall_faces(self.paste, self.cell, lo, s.dimension, wt, wg, wo, wa)
+            self._faces = wall_faces(marked, self.cell, lo, s.dimension, wt, wg, wo, wa)
             self._faces_key = key
+            self._marked = None
         self.mask = self._faces             # read-only below
-        self.voids_filled = int(fill_enclosed_voids(self.paste, self.mask, s.dimension))
+        # the void search's answer depends only on the paste cells and the faces: where
+        # neither changed since the last solve (a deposit at rest, a funnel before its gate),
+        # it is the last one (a flood fill of the whole grid at every solve was a third of
+        # the field's cost in a 3D slump)
+        if self._marked is None or not np.array_equal(marked, self._marked):
+            self._marked = marked.copy()
+            self.voids_filled = int(fill_enclosed_voids(marked, self.mask, s.dimension))
+            self.paste = marked             # read-only below, as the mask
         sweeps = self.first_sweeps if self.solves == 0 else self.sweeps
         self.last_change = float(solve_head(self.paste, self.mask, head, self.cell, s.dimension,
                                             sweeps, self.omega))
