@@ -162,8 +162,9 @@ def test_a_void_inside_the_mass_is_not_a_free_surface():
 
 
 def test_the_void_search_is_kept_while_the_paste_cells_stand_still(monkeypatch):
-    """The void search runs again only when the paste cells (or the faces) changed; the field
-    it keeps is the one a fresh search gives, before and after the elements move."""
+    """The void search (and the solve's stencil) run again only when the paste cells (or the
+    faces) changed; the field kept is the one a fresh search gives, before and after the
+    elements move."""
     import scc_dem.paste.pressure as pp
     calls = []
     search = pp.fill_enclosed_voids
@@ -189,6 +190,8 @@ def test_the_void_search_is_kept_while_the_paste_cells_stand_still(monkeypatch):
     assert len(calls) == 1 and op.voids_filled >= 4
     ref = fresh()
     assert np.array_equal(op.paste, ref.paste) and op.voids_filled == ref.voids_filled
+    for kept, built in zip(op._stencil, pp._stencil(op.paste, op.mask, op.cell, 2)):
+        assert np.array_equal(kept, built)          # the solve's stencil kept with it
     st.position[:40, 1] += 6 * D                    # the two left columns rise 6 diameters
     op.update(sim)
     assert len(calls) == 3                          # (one for fresh())

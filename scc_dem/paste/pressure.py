@@ -362,6 +362,13 @@ def solve_head(paste, mask, head, cell, dim, sweeps, omega):
     paste cells, in place (warm start: ``head`` as given); φ = 0 elsewhere. Returns the
     largest change of the last sweep, m."""
     flat, nbr, const, diag = _stencil(paste, mask, cell, dim)
+    return sweep_head(flat, nbr, const, diag, head, sweeps, omega)
+
+
+@njit(cache=True)
+def sweep_head(flat, nbr, const, diag, head, sweeps, omega):
+    """``solve_head`` on a stencil already built (``_stencil``: it depends only on the paste
+    cells and the faces, which a field at rest keeps from one solve to the next)."""
     h = head.ravel()
     n = flat.shape[0]
     hc = np.empty(n)
@@ -534,9 +541,9 @@ class PastePressure(Operation):
             self._marked = marked.copy()
             self.voids_filled = int(fill_enclosed_voids(marked, self.mask, s.dimension))
             self.paste = marked             # read-only below, as the mask
+            self._stencil = _stencil(self.paste, self.mask, self.cell, s.dimension)
         sweeps = self.first_sweeps if self.solves == 0 else self.sweeps
-        self.last_change = float(solve_head(self.paste, self.mask, head, self.cell, s.dimension,
-                                            sweeps, self.omega))
+        self.last_change = float(sweep_head(*self._stencil, head, sweeps, self.omega))
         self.head = head
         self.solves += 1
 
