@@ -244,6 +244,13 @@ def profile_case(path: str, sets: list[str], sample: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         base = [f"output.directory={tmp}"]
         case = load_case(path, base + list(sets))
+        from scc_dem.engine.simulation import resolve_threads
+        if resolve_threads(case.simulation.threads) != 1:
+            # its Python copy of advance runs the one-thread kicks, which do not add the
+            # force pass's spills of a chunked run: a two-thread case would lose forces
+            raise SystemExit("profile_step.py profiles one thread (its copy of the step has "
+                             "the one-thread kicks); drop simulation.threads or set it to 1, "
+                             "and time two threads with bench_settle.py or bench_scene.py")
         kind = scene(case.test.kind)
         # compile (or load from the cache) first: a tiny copy of the same case is not enough
         # for the scenes' other kernels, so this warms only the engine through the profiler
