@@ -204,11 +204,9 @@ def test_history_follows_the_pair_across_a_rebuild(dim, impl):
     assert n_checked == sum((i * 1000 + j) % 3 != 0 for i, j in kept) > 20 and len(added) > 5
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_verlet_list_run_equals_all_pairs_run(dim):
-    """The same assembly run with the default skin (many rebuilds) and with a skin larger than
-    the box (one list holding every pair, never rebuilt) ends in the same state: the list never
-    misses a contact."""
+def _bouncing_grains(dim, steps=3000, **skin):
+    """30 grains thrown about in a box on a floor under gravity for ``steps`` steps with the
+    given skin settings: (the state at the end, the Simulation, the initial velocities)."""
     rng = np.random.default_rng(4)
     n, r = 30, 1e-3
     side = 0.016 if dim == 3 else 0.03
@@ -217,21 +215,29 @@ def test_verlet_list_run_equals_all_pairs_run(dim):
     vel = rng.normal(0.0, 0.2, (n, dim))
     radius = rng.uniform(0.8 * r, 1.2 * r, n)
     p = hooke_params(1000.0, 0.5, 0.4)
+    st = make_state(pos, radius, density=2500.0, velocity=vel)
+    walls = WallSet(dim).add("floor", Plane((0.0,) * dim, (0.0,) * (dim - 1) + (1.0,)))
+    ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
+    sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0,) * (dim - 1) + (-9.81,), **skin)
+    sim.run(steps=steps)
+    return st, sim, vel
 
-    def run(skin):
-        st = make_state(pos, radius, density=2500.0, velocity=vel)
-        walls = WallSet(dim).add("floor", Plane((0.0,) * dim, (0.0,) * (dim - 1) + (1.0,)))
-        ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
-        sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0,) * (dim - 1) + (-9.81,), skin=skin)
-        sim.run(steps=3000)
-        return st, sim.rebuilds, sim.time
 
-    (a, rebuilds_a, t), (b, rebuilds_b, _) = run(None), run(10 * side)
-    assert rebuilds_a > 3 and rebuilds_b == 0
+ALL_PAIRS_SKIN = 1.0                                   # m: larger than either box
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_verlet_list_run_equals_all_pairs_run(dim):
+    """The same assembly run with the default skin (many rebuilds) and with a skin larger than
+    the box (one list holding every pair, never rebuilt) ends in the same state: the list never
+    misses a contact."""
+    a, sim_a, vel = _bouncing_grains(dim)
+    b, sim_b, _ = _bouncing_grains(dim, skin=ALL_PAIRS_SKIN)
+    assert sim_a.rebuilds > 3 and sim_b.rebuilds == 0
     np.testing.assert_allclose(a.position, b.position, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-9 * np.abs(vel).max())
     # most grains collided: their velocity is not the free-flight one
-    free = vel + np.r_[np.zeros(dim - 1), -9.81] * t
+    free = vel + np.r_[np.zeros(dim - 1), -9.81] * sim_a.time
     assert np.mean(np.linalg.norm(a.velocity - free, axis=1) > 0.02) > 0.5
 
 
@@ -241,24 +247,8 @@ def test_the_adaptive_skin_grows_in_a_fast_flow_and_never_misses_a_contact(dim):
     adaptive skin: wider while rebuilds come every few steps), and the run still ends in the
     state of one whose list holds every pair: a changed skin rebuilds the list at once."""
     from scc_dem.engine.simulation import SKIN_FACTOR
-    rng = np.random.default_rng(4)
-    n, r = 30, 1e-3
-    side = 0.016 if dim == 3 else 0.03
-    grid = np.stack(np.meshgrid(*[np.arange(2.5 * r, side - 2 * r, 2.6 * r)] * dim, indexing="ij"), -1)
-    pos = grid.reshape(-1, dim)[:n] + rng.uniform(-0.2 * r, 0.2 * r, (n, dim))
-    vel = rng.normal(0.0, 0.2, (n, dim))
-    radius = rng.uniform(0.8 * r, 1.2 * r, n)
-    p = hooke_params(1000.0, 0.5, 0.4)
-
-    def run(**skin):
-        st = make_state(pos, radius, density=2500.0, velocity=vel)
-        walls = WallSet(dim).add("floor", Plane((0.0,) * dim, (0.0,) * (dim - 1) + (1.0,)))
-        ts = choose_time_step(LAW_HOOKE, p, st.radius, st.layer, st.mass)
-        sim = Simulation(st, walls, LAW_HOOKE, p, ts, gravity=(0.0,) * (dim - 1) + (-9.81,), **skin)
-        sim.run(steps=3000)
-        return st, sim
-
-    (a, tuned), (b, _) = run(skin=1e-6, skin_max=3e-4), run(skin=10 * side)
+    a, tuned, vel = _bouncing_grains(dim, skin=1e-6, skin_max=3e-4)
+    b, _, _ = _bouncing_grains(dim, skin=ALL_PAIRS_SKIN)
     assert tuned.skin_min == 1e-6 and 1e-6 * SKIN_FACTOR <= tuned.skin <= 3e-4   # it grew
     np.testing.assert_allclose(a.position, b.position, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-9 * np.abs(vel).max())
