@@ -19,12 +19,12 @@ STATE_ARRAYS = ("position", "velocity", "angular_velocity", "force", "torque", "
 def checkpoint_state(sim: Simulation) -> dict:
     """Everything the rest of the run depends on, as copies of arrays and plain numbers:
     the state's arrays, step, rebuild count, the Verlet skin and its tuner's window, the
-    pair list with its history (tangential
-    and rolling springs, bridge states), the wall history, the walls' lists, offsets,
-    velocities and flags, the walls' force on the elements at the last step and its time
-    integral (``Simulation.wall_force``, ``wall_impulse``: a servo reads them), the energy
-    guard's scale, how many scheduled events have fired and how many are still pending
-    (with their times), and when each observer last ran. ``restore_state`` puts it back.
+    pair list with its history (tangential and rolling springs, bridge states), the wall
+    history, the walls' lists, offsets, velocities and flags, the walls' force on the
+    elements at the last step and its time integral (``Simulation.wall_force``,
+    ``wall_impulse``: a servo reads them), the energy guard's scale, how many scheduled
+    events have fired and how many are still pending (with their times), and when each
+    observer last ran. ``restore_state`` puts it back.
 
     The scheduled actions and observers themselves are code, not data: the run to be
     resumed re-creates them, in the same order (a scene does so by building itself
