@@ -112,7 +112,7 @@ def test_resume_without_a_checkpoint_or_of_a_complete_run_is_refused(tmp_path):
     assert res.exit_code == 2 and "exclude each other" in res.stderr
 
 
-def test_a_checkpoint_of_another_case_is_refused(tmp_path):
+def test_a_checkpoint_of_another_case_is_refused_one_that_differs_in_its_plots_is_not(tmp_path):
     out = tmp_path / "k"
     proc = subprocess.run([sys.executable, "-c", KILLER, CASE, "--quiet", *SETS,
                            "--set", f"output.directory={out}"], cwd=ROOT, capture_output=True,
@@ -121,6 +121,11 @@ def test_a_checkpoint_of_another_case_is_refused(tmp_path):
     res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
                               "--set", "paste.characteristic_stress_pa=11", "--resume"])
     assert res.exit_code == 2 and "another case" in res.stderr
+    # the plots drawn after the run are not part of it: a resume may ask for them
+    res = runner.invoke(app, ["run", CASE, *SETS, "--set", f"output.directory={out}",
+                              "--set", "output.plots=true", "--quiet", "--resume"])
+    assert res.exit_code == 0, res.output
+    assert list(out.glob("*.png"))
 
 
 # ----------------------------------------------------------------------------- the prelude

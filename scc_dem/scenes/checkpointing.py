@@ -50,6 +50,11 @@ RESUME: contextvars.ContextVar[tuple[Path, Path | None] | None] = contextvars.Co
     "sccdem_resume", default=None)
 
 
+#: output keys that only decide what is made after the run ends: a run resumed with another
+#: value is the same run (the plots drawn at its end, or not)
+AFTER_THE_RUN = ("plots",)
+
+
 def case_fingerprint(case) -> str:
     """The resolved case as JSON: a checkpoint resumes only the case it was written for."""
     return json.dumps(to_jsonable(case.resolved()), sort_keys=True)
@@ -63,6 +68,9 @@ def check_case(ck: dict, checkpoint: Path, case) -> None:
     # a key added since the checkpoint was written, at its default, is the same case
     from ..case.compare import first_difference, normalised_case
     stored, current = json.loads(ck["case_json"]), normalised_case(case.resolved())
+    for d in (stored, current):             # drawn after the run: no part of what it resumes
+        for key in AFTER_THE_RUN:
+            (d.get("output") or {}).pop(key, None)
     # the output section too: the resumed run appends to the same file, at the same frames
     differs = (first_difference(stored.get("output"), current.get("output"), "output")
                or first_difference(stored, current))
