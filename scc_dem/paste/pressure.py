@@ -486,6 +486,7 @@ class PastePressure(Operation):
         self._faces_key = None
         self._faces = np.zeros((0, 0, 0), np.uint8)
         self._marked = None                 # the paste cells the last void search started from
+        self._stencil = None                # the solve's stencil of those cells (``_stencil``)
 
     def attach(self, sim) -> None:
         g = np.asarray(sim.gravity3, float)
