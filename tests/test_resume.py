@@ -70,8 +70,10 @@ VF_SETS = ["--set", "output.checkpoint_interval_s=0.1", "--set", "test.max_time_
 @pytest.mark.parametrize("case,sets,kill_after,ended_by", [
     # t = 1.2 s (the lift from 0.6 s): the cone is rising, the flow-ceased watch is on
     (CASE, SETS, 6, "flow_ceased"),
-    # t = 0.5 s: the gate opened at 0.4 s, the funnel is discharging
-    (VFUNNEL, VF_SETS, 5, "empty"),
+    # ~0.3 s after the gate opened (when the fill came to rest, at ~0.7 s): the funnel is
+    # discharging (it empties ~0.55 s after the gate opens: a fifth checkpoint came as it
+    # ended, so the kill missed the discharge)
+    (VFUNNEL, VF_SETS, 3, "empty"),
     # the paste's pressure on: its field (an operation) is in the checkpoint
     (CASE, SETS + ["--set", "paste.pressure_share=0.91", "--set",
                    "simulation.contact_law=two_phase_bingham", "--set", "test.max_time_s=0.6"],

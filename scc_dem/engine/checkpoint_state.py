@@ -19,6 +19,7 @@ STATE_ARRAYS = ("position", "velocity", "angular_velocity", "force", "torque", "
 def checkpoint_state(sim: Simulation) -> dict:
     """Everything the rest of the run depends on, as copies of arrays and plain numbers:
     the state's arrays, step, rebuild count, the Verlet skin and its tuner's window, the
+    neighbour grid's cell, the
     pair list with its history (tangential and rolling springs, bridge states), the wall
     history, the walls' lists, offsets, velocities and flags, the walls' force on the
     elements at the last step and its time integral (``Simulation.wall_force``,
@@ -55,6 +56,7 @@ def checkpoint_state(sim: Simulation) -> dict:
                 "events_fired": int(sim._events_fired),
                 "walls_pending_rebuild": bool(sim._walls_version != w.version),
                 "threads": int(sim.threads), "skin": float(sim.skin),
+                "cell_size": float(sim.cell_size),
                 "skin_window": [int(v) for v in sim._skin_window]})
     return out
 
@@ -99,6 +101,11 @@ def restore_state(sim: Simulation, saved: dict) -> None:
         sim.skin = float(saved["skin"])
         sim._set_reach()
         sim._skin_window = tuple(int(v) for v in saved["skin_window"])
+    if "cell_size" in saved:
+        # the grid the run had: set from the largest radius when the skin last changed, which
+        # elements removed since (the funnel's) may no longer hold — recomputed here, the
+        # lists would be built on another grid, in another order
+        sim.cell_size = float(saved["cell_size"])
     sim._status[:] = 0
     sim._fbuf = None
 
