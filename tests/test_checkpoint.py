@@ -14,7 +14,7 @@ R, LAYER = 1e-3, 1e-4
 END = 0.06
 
 
-def _build(dim: int, threads: int = 1, adaptive_skin: bool = False):
+def _build(dim: int, threads: int = 1, adaptive_skin: bool = False, reorder_every: int = 0):
     """A heap of cohesive two-phase grains between two walls, on a floor; at t = 0.02 s the
     right wall starts to move away and at 0.04 s it is removed; an observer records the
     kinetic energy. ``adaptive_skin``: a skin so thin that the list is rebuilt every few
@@ -26,6 +26,8 @@ def _build(dim: int, threads: int = 1, adaptive_skin: bool = False):
     pos[:, :-1] -= 2 * a
     pos += rng.uniform(-0.1, 0.1, pos.shape) * a
     radius = R * rng.uniform(0.8, 1.0, len(pos))
+    if reorder_every:           # rows out of cell order, for the re-sort to change
+        pos = pos[rng.permutation(len(pos))]
     st = make_state(pos, radius, layer=LAYER, density=2500.0)
     walls = WallSet(dim)
     up = (0.0,) * (dim - 1) + (1.0,)
@@ -40,7 +42,8 @@ def _build(dim: int, threads: int = 1, adaptive_skin: bool = False):
     ts = choose_time_step(LAW_TWO_PHASE, p, st.radius, st.layer, st.mass)
     g = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
     skin = dict(skin=0.002 * R, skin_max=0.2 * R) if adaptive_skin else {}
-    sim = Simulation(st, walls, LAW_TWO_PHASE, p, ts, gravity=g, threads=threads, **skin)
+    sim = Simulation(st, walls, LAW_TWO_PHASE, p, ts, gravity=g, threads=threads,
+                     reorder_every=reorder_every, **skin)
     v = (0.05, 0.0) if dim == 2 else (0.05, 0.0, 0.0)
     sim.schedule(0.02, lambda s: s.walls.move("right", v), "open")
     sim.schedule(0.04, lambda s: s.walls.remove("right"), "remove")
@@ -52,9 +55,10 @@ def _build(dim: int, threads: int = 1, adaptive_skin: bool = False):
 FINAL = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
-@pytest.mark.parametrize("dim,adaptive_skin", [(2, False), (3, False), (2, True), (3, True)])
-def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim, adaptive_skin):
-    whole, e_whole = _build(dim, adaptive_skin=adaptive_skin)
+@pytest.mark.parametrize("dim,adaptive_skin,reorder", [(2, False, 0), (3, False, 0), (2, True, 0),
+                                                      (3, True, 0), (2, True, 2), (3, True, 2)])
+def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim, adaptive_skin, reorder):
+    whole, e_whole = _build(dim, adaptive_skin=adaptive_skin, reorder_every=reorder)
     skins = []                  # (step, skin) through the run
     whole.attach(lambda snap: skins.append((whole.step, whole.skin)), every_steps=50)
     saved = {}
@@ -72,7 +76,7 @@ def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim, adapti
 
     ck = read_checkpoint(saved["file"])
     assert ck["step"] == saved["step"] and ck["scene"]["energies"] > 0
-    resumed, e_resumed = _build(dim, adaptive_skin=adaptive_skin)
+    resumed, e_resumed = _build(dim, adaptive_skin=adaptive_skin, reorder_every=reorder)
     resumed.attach(lambda snap: None, every_steps=50)
     resumed.restore_state(ck["engine"])
     assert resumed.step == saved["step"]
@@ -86,6 +90,9 @@ def test_engine_run_split_by_a_checkpoint_is_bit_identical(tmp_path, dim, adapti
         if key != "rebuilds":
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert e_resumed == e_whole[ck["scene"]["energies"]:]
+    if reorder:                 # the rows were re-sorted, before the checkpoint and after it
+        assert not np.array_equal(ck["engine"]["elements/tag"], np.arange(whole.state.n))
+        assert not np.array_equal(ck["engine"]["elements/tag"], whole.element_tag)
     if adaptive_skin:           # the skin moved, before the checkpoint and after it
         before = {k for step, k in skins if step <= saved["step"]}
         after = {k for step, k in skins if step > saved["step"]}

@@ -185,6 +185,10 @@ SIMULATION_KEYS: tuple[Key, ...] = (
         "is rebuilt every few steps (a pour), and shrinks back where rebuilds are rare "
         "(docs/engine.md, \"The skin\"); equal to neighbor_skin_fraction: a fixed skin",
         POSITIVE),
+    Key("simulation", "reorder_every_rebuilds", "int", 20, "",
+        "re-sort the elements by cell every this many neighbour-list rebuilds, for memory "
+        "locality (docs/engine.md, \"Elements sorted by cell\"); 0: never. The physics is the "
+        "same, the round-off not; frames keep the elements' order", NON_NEGATIVE),
     Key("simulation", "max_overlap_fraction", "float", 0.25, "",
         "stop the run when a core overlap exceeds this fraction of R (instability guard)",
         UNIT_FRACTION),

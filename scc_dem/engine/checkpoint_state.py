@@ -18,8 +18,8 @@ STATE_ARRAYS = ("position", "velocity", "angular_velocity", "force", "torque", "
 
 def checkpoint_state(sim: Simulation) -> dict:
     """Everything the rest of the run depends on, as copies of arrays and plain numbers:
-    the state's arrays, step, rebuild count, the Verlet skin and its tuner's window, the
-    neighbour grid's cell, the
+    the state's arrays and each row's element tag, step, rebuild count (and the count at
+    the last reorder), the Verlet skin and its tuner's window, the neighbour grid's cell, the
     pair list with its history (tangential and rolling springs, bridge states), the wall
     history, the walls' lists, offsets, velocities and flags, the walls' force on the
     elements at the last step and its time integral (``Simulation.wall_force``,
@@ -46,6 +46,7 @@ def checkpoint_state(sim: Simulation) -> dict:
         "walls/bridge": sim._hw_b,
         "walls/offset": w.offset, "walls/velocity": w.velocity, "walls/active": w.active,
         "walls/force": sim.wall_force, "walls/impulse": sim.wall_impulse,
+        "elements/tag": sim.element_tag,
         "events/pending_times": np.array([e[0] for e in sim._schedule], float),
         "observers/last": np.array([-1 if o["last"] is None else o["last"]
                                     for o in sim._observers], np.int64),
@@ -56,6 +57,7 @@ def checkpoint_state(sim: Simulation) -> dict:
                 "events_fired": int(sim._events_fired),
                 "walls_pending_rebuild": bool(sim._walls_version != w.version),
                 "threads": int(sim.threads), "skin": float(sim.skin),
+                "rebuilds_at_reorder": int(sim._rebuilds_at_reorder),
                 "cell_size": float(sim.cell_size),
                 "skin_window": [int(v) for v in sim._skin_window]})
     return out
@@ -106,6 +108,11 @@ def restore_state(sim: Simulation, saved: dict) -> None:
         # elements removed since (the funnel's) may no longer hold — recomputed here, the
         # lists would be built on another grid, in another order
         sim.cell_size = float(saved["cell_size"])
+    if "elements/tag" in saved:             # (earlier checkpoints: never reordered)
+        sim.element_tag = c(saved["elements/tag"])
+        sim._rebuilds_at_reorder = int(saved["rebuilds_at_reorder"])
+    else:
+        sim.element_tag = np.arange(s.n, dtype=np.int64)
     sim._status[:] = 0
     sim._fbuf = None
 

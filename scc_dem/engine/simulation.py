@@ -23,6 +23,7 @@ from .forces import (STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, balanced_chunk
 from .integrate import advance, all_finite
 from .neighbors import build_neighbor_list, build_wall_candidates, transfer_history
 from .operations import Operation
+from .reorder import cell_order, inverse_permutation, permute_pairs
 from .state import State
 from .timestep import TimeStep
 
@@ -58,7 +59,9 @@ class StepStatus:
 
 class Snapshot:
     """Named quantities of the current state, for writers and monitors (arrays are views:
-    copy what you keep)."""
+    copy what you keep). Rows are in the engine's current order, which ``Simulation.reorder``
+    changes: ``element_tag`` says which element each row is (a writer that keeps one order
+    across frames sorts by it)."""
 
     def __init__(self, sim: "Simulation"):
         self._sim = sim
@@ -72,6 +75,7 @@ class Snapshot:
             "angular_velocity": lambda: s.angular_velocity, "radius": lambda: s.radius,
             "outer_radius": lambda: s.outer_radius, "mass": lambda: s.mass,
             "force": lambda: s.force, "kinetic_energy": s.kinetic_energy,
+            "element_tag": lambda: self._sim.element_tag,
         }
         if name in table:
             return table[name]()
@@ -111,8 +115,15 @@ class Simulation:
     def __init__(self, state: State, walls: WallSet, law: int, params: ContactParams,
                  time_step: TimeStep, gravity=None, skin: float | None = None,
                  max_overlap_fraction: float = 0.25, threads: int = 1,
-                 skin_max: float | None = None):
+                 skin_max: float | None = None, reorder_every: int = 0):
         self.state = state
+        #: each row's element as the Simulation was given them (a writer's frames keep that
+        #: order whatever ``reorder`` and ``remove_elements`` did since)
+        self.element_tag = np.arange(state.n, dtype=np.int64)
+        # re-sort the elements by cell every ``reorder_every`` rebuilds (0: never; ``reorder``)
+        self.reorder_every = max(0, int(reorder_every))
+        self._rebuilds_at_reorder = 0
+        self._reorder_listeners: list = []
         self.walls = walls
         self.law = int(law)
         self.params = params
@@ -381,6 +392,8 @@ class Simulation:
             self._check_energy()
             if self.skin_max > self.skin_min:
                 self._tune_skin()
+            if self.reorder_every and self.rebuilds - self._rebuilds_at_reorder >= self.reorder_every:
+                self.reorder()
             if progress is not None:
                 progress(self)
         ended = self._stop_reason or ("steps" if steps is not None else "until")
@@ -445,6 +458,44 @@ class Simulation:
         self._energy_scale = self._releasable_energy()
 
     # ---------- topology changes ----------
+    def on_reorder(self, listener: Callable[[np.ndarray], None]) -> None:
+        """Call ``listener(perm)`` after each ``reorder`` (new row q holds the element that was
+        in row ``perm[q]``): for whoever keeps per-element arrays of its own between calls."""
+        self._reorder_listeners.append(listener)
+
+    def given_order(self) -> np.ndarray:
+        """The rows in the order the elements were given (their tags'): ``a[sim.given_order()]``
+        puts a per-element array back beside the arrays the scene built the simulation from
+        (its ``Elements``, minus any removed)."""
+        return np.argsort(self.element_tag, kind="stable")
+
+    def reorder(self) -> bool:
+        """Re-sort the elements by the neighbour build's cells (``engine.reorder``), carrying
+        every per-element array, the pair and wall history and the tags along, then rebuild
+        the lists; the physics is the same (the sums' order, so the round-off, changes).
+        Returns False when the elements were already in that order (nothing changed)."""
+        self._rebuilds_at_reorder = self.rebuilds
+        s = self.state
+        perm = cell_order(s.position, self.cell_size)
+        if np.array_equal(perm, np.arange(s.n)):
+            return False
+        inv = inverse_permutation(perm)
+        for name in ("position", "velocity", "angular_velocity", "force", "torque", "radius",
+                     "layer", "mass", "inertia"):
+            setattr(s, name, np.ascontiguousarray(getattr(s, name)[perm]))
+        self.element_tag = np.ascontiguousarray(self.element_tag[perm])
+        (self._nb_start, self._nb_j, self._hist_t, self._hist_r,
+         self._hist_b) = permute_pairs(self._nb_start, self._nb_j, self._hist_t, self._hist_r,
+                                       self._hist_b, inv)
+        self._hw_t = np.ascontiguousarray(self._hw_t[perm])
+        self._hw_r = np.ascontiguousarray(self._hw_r[perm])
+        self._hw_b = np.ascontiguousarray(self._hw_b[perm])
+        self._rebuild_lists()
+        self._rebuilds_at_reorder = self.rebuilds
+        for listener in self._reorder_listeners:
+            listener(perm)
+        return True
+
     def remove_elements(self, keep: np.ndarray) -> int:
         """Drop the elements where ``keep`` is False (e.g. discharged from the funnel); pair and
         wall history of the others is kept. Returns how many were removed."""
@@ -471,5 +522,6 @@ class Simulation:
         self._hw_r = np.ascontiguousarray(self._hw_r[keep])
         self._hw_b = np.ascontiguousarray(self._hw_b[keep])
         self._pos_at_build = np.ascontiguousarray(self._pos_at_build[keep])
+        self.element_tag = np.ascontiguousarray(self.element_tag[keep])
         self._rebuild_lists()    # the walls' candidate lists hold old indices
         return removed

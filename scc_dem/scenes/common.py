@@ -145,7 +145,8 @@ def make_simulation(case: Case, positions: np.ndarray, elements: Elements, walls
     sim = Simulation(state, walls, law, params, ts, gravity=gravity, skin=skin,
                      max_overlap_fraction=sim_spec.max_overlap_fraction,
                      threads=resolve_threads(sim_spec.threads),
-                     skin_max=sim_spec.neighbor_skin_max_fraction * d_max)
+                     skin_max=sim_spec.neighbor_skin_max_fraction * d_max,
+                     reorder_every=sim_spec.reorder_every_rebuilds)
     if paste_pressure:
         attach_paste_pressure(case, sim, log)
     return sim

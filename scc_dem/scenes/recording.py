@@ -36,13 +36,15 @@ class Recorder:
         out = case.output
         self.fields = list(out.fields) if out.frame_interval_s > 0 else []
         st = sim.state
+        first = self._order(sim.element_tag)
         self.writer = RunWriter(
             self.paths["h5"], dimension=st.dimension, n_particles=st.n, fields=self.fields,
             kind=kind, case_given=case.given, case_resolved=case.resolved(),
             box_lo=np.asarray(box_lo, float), box_hi=np.asarray(box_hi, float),
-            creator_version=__version__, constants={"mass": st.mass},
+            creator_version=__version__, constants={"mass": st.mass if first is None else st.mass[first]},
             paste_layer_thickness=float(st.layer.max()) if st.n else 0.0)
         self._observables = observables
+        sim.on_reorder(self._reordered)
         self.history: dict[str, list] = {"time": []}
         #: the outcome of the scene's prelude (``prelude.PreludeOutcome``), if it ran one:
         #: the checkpoints hold it, so that a resume skips the prelude
@@ -52,8 +54,20 @@ class Recorder:
         sim.attach(self._observe, every_s=out.observable_interval_s)
 
     def _frame(self, snap):
-        arrays = {f: np.array(snap.get(f)) for f in self.fields}
+        # in the order the elements were given (``Simulation.element_tag``): the engine's rows
+        # move when it re-sorts them by cell, a frame's do not
+        order = self._order(np.asarray(snap.get("element_tag")))
+        arrays = {f: np.array(snap.get(f) if order is None else np.asarray(snap.get(f))[order])
+                  for f in self.fields}
         self.writer.write_frame(snap.step, snap.time, arrays)
+
+    @staticmethod
+    def _order(tag: np.ndarray):
+        """The rows in the order of their tags (None: already so)."""
+        return None if _ascending(tag) else np.argsort(tag, kind="stable")
+
+    def _reordered(self, perm) -> None:
+        """After ``Simulation.reorder``: nothing to follow here (frames sort by the tags)."""
 
     def _observe(self, snap):
         values = {"kinetic_energy": snap.kinetic_energy}
@@ -114,3 +128,7 @@ class Recorder:
             self.abort()
             raise
         return out, ck.wall_time()
+
+
+def _ascending(a: np.ndarray) -> bool:
+    return a.shape[0] < 2 or bool(np.all(a[1:] > a[:-1]))

@@ -161,8 +161,9 @@ def _settled(case, box: ShearBox, positions, elements, d_out: float, until: floa
     checkpointing = prelude.start(sim, at, progress)
     sim.run(until=at["until"], progress=checkpointing)
     prelude.finish()
-    st = sim.state
+    st, given = sim.state, sim.given_order()
     surface = surface_height(st.position, st.outer_radius, d_out)
-    return PreludeOutcome(PRELUDE, {"position": st.position.copy(),
-                                    "velocity": st.velocity.copy()},
+    # in the order of the scene's elements, which the next simulation is built from
+    return PreludeOutcome(PRELUDE, {"position": st.position[given],
+                                    "velocity": st.velocity[given]},
                           {"surface_height_m": surface})

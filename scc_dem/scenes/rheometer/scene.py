@@ -274,9 +274,10 @@ def _consolidated(case, box: ShearBox, positions, elements, fill_top: float,
         at.update(step="consolidate", **new_consolidation(sim))
     consolidate(sim, servo, case.test.consolidation_time_s, checkpointing, at)
     prelude.finish()
-    st = sim.state
-    return PreludeOutcome(PRELUDE, {"position": st.position.copy(),
-                                    "velocity": st.velocity.copy()},
+    st, given = sim.state, sim.given_order()
+    # in the order of the scene's elements, which the next simulation is built from
+    return PreludeOutcome(PRELUDE, {"position": st.position[given],
+                                    "velocity": st.velocity[given]},
                           {"piston_height_m": _piston_height(sim, box),
                            "normal_stress_pa": servo.normal_stress})
 

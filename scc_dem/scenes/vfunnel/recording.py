@@ -11,10 +11,17 @@ class FunnelRecorder(Recorder):
     """The Recorder, for a run whose elements leave the simulation: frames keep every
     element the run started with; one taken out stays where it was, at rest."""
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.ids = np.arange(self.writer.n_particles)   # original index of each live element
+    def __init__(self, case, sim, *args, **kwargs):
+        super().__init__(case, sim, *args, **kwargs)
+        # each live row's index in the frames (the rows in their tags' order when it began)
+        tag = np.asarray(sim.element_tag)
+        self.ids = np.empty(len(tag), np.int64)
+        self.ids[np.argsort(tag, kind="stable")] = np.arange(len(tag))
         self._last: dict[str, np.ndarray] = {}
+
+    def _reordered(self, perm) -> None:
+        # the engine re-sorted its rows (Simulation.reorder): each row's original index follows
+        self.ids = self.ids[perm]
 
     def _frame(self, snap):
         arrays = {}
