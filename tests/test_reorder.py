@@ -7,17 +7,15 @@ import h5py
 import numpy as np
 import pytest
 
+from heap import R, cohesive_heap
+
 from scc_dem.case import load_case
-from scc_dem.contact import LAW_TWO_PHASE, two_phase_params
-from scc_dem.engine import Simulation, make_state
+from scc_dem.engine import Simulation
 from scc_dem.engine.neighbors import build_neighbor_list
 from scc_dem.engine.reorder import cell_order, inverse_permutation, permute_pairs
-from scc_dem.engine.timestep import choose_time_step
 from scc_dem.scenes import scene
-from scc_dem.walls import Plane, Segment, WallSet
 
 ROOT = Path(__file__).resolve().parents[1]
-R, LAYER = 1e-3, 1e-4
 
 
 def test_permute_pairs_renumbers_the_pairs_and_turns_the_swapped_ones_round():
@@ -66,35 +64,16 @@ def test_cell_order_sorts_by_the_neighbour_builds_cells():
 
 
 def _heap(dim: int, reorder_every: int) -> Simulation:
-    """Cohesive two-phase grains in a box that opens on one side (as tests/test_checkpoint),
-    their rows shuffled out of cell order."""
-    rng = np.random.default_rng(11)
-    a = 2.3 * (R + LAYER)
-    grid = np.stack(np.meshgrid(*[np.arange(5)] * (dim - 1), np.arange(6), indexing="ij"), -1)
-    pos = (grid.reshape(-1, dim) + 0.5) * a
-    pos[:, :-1] -= 2.5 * a
-    pos += rng.uniform(-0.1, 0.1, pos.shape) * a
-    pos = pos[rng.permutation(len(pos))]
-    radius = R * rng.uniform(0.8, 1.0, len(pos))
-    st = make_state(pos, radius, layer=LAYER, density=2500.0)
-    walls = WallSet(dim)
-    walls.add("floor", Plane((0.0,) * dim, (0.0,) * (dim - 1) + (1.0,)))
-    if dim == 2:
-        walls.add("left", Segment((-2.7 * a, 0.0), (-2.7 * a, 20 * a)))
-    else:
-        walls.add("left", Plane((-2.7 * a, 0, 0), (1.0, 0, 0)))
-    p = two_phase_params(2e3, 20.0, alpha0=30.0, alpha1=30.0, restitution=0.3)
-    ts = choose_time_step(LAW_TWO_PHASE, p, st.radius, st.layer, st.mass)
-    g = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
-    return Simulation(st, walls, LAW_TWO_PHASE, p, ts, gravity=g, skin=0.01 * R,
-                      reorder_every=reorder_every)
+    """The checkpoint tests' heap (its right wall opens at 0.02 s, goes at 0.04 s), its rows
+    given out of cell order, its list rebuilt every few steps."""
+    return cohesive_heap(dim, adaptive_skin=True, reorder_every=reorder_every, shuffled=True)[0]
 
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_the_forces_after_a_reorder_are_the_same_forces(dim):
     a, b = _heap(dim, 0), _heap(dim, 0)
-    a.run(until=0.01)
-    b.run(until=0.01)                       # the same run: bridges and springs to carry
+    a.run(until=0.03)
+    b.run(until=0.03)                       # the same run: bridges and springs to carry
     assert (a._hist_b == 2).any() and np.abs(a._hist_t).max() > 0
     assert a.reorder()
     perm = a.element_tag
@@ -112,10 +91,10 @@ def test_the_forces_after_a_reorder_are_the_same_forces(dim):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_a_run_that_reorders_is_the_same_run_up_to_round_off(dim):
-    """The heap collapses through the open side for 0.05 s; re-sorted every two rebuilds
-    (some dozens of re-sorts) it ends where the plain run ends, within the round-off the
-    changed order of the sums lets grow (measured: 3e-13 and 8e-13 of a radius, 2D and 3D,
-    after ~1 500 rebuilds; the bound is a thousand times that)."""
+    """The heap collapses through the open side for 0.05 s; re-sorted every two rebuilds it
+    ends where the plain run ends, within the round-off the changed order of the sums lets
+    grow (measured: 3e-13 and 2e-13 of a radius, 2D and 3D, after 710 and 848 rebuilds; the
+    bound is a thousand times that)."""
     plain, sorted_ = _heap(dim, 0), _heap(dim, 2)
     plain.run(until=0.05)
     sorted_.run(until=0.05)
