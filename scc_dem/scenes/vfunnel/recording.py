@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...engine.reorder import inverse_permutation
 from ..recording import Recorder
 
 
@@ -15,8 +16,7 @@ class FunnelRecorder(Recorder):
         super().__init__(case, sim, *args, **kwargs)
         # each live row's index in the frames (the rows in their tags' order when it began)
         tag = np.asarray(sim.element_tag)
-        self.ids = np.empty(len(tag), np.int64)
-        self.ids[np.argsort(tag, kind="stable")] = np.arange(len(tag))
+        self.ids = inverse_permutation(np.argsort(tag, kind="stable"))
         self._last: dict[str, np.ndarray] = {}
 
     def _reordered(self, perm) -> None:
